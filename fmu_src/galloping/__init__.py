@@ -1,0 +1,19 @@
+"""galloping: Galerkin reduced-order model of a galloping iced overhead-line span.
+
+The physics of ``shared/MODEL.md`` in one importable package that needs no FMI:
+parameters (``LineParameters``, Table 1 defaults), the static catenary, the steppable
+model over a compiled kernel (``GallopingModel``), linear analysis (natural frequencies,
+aeroelastic eigenvalues, galloping onset) and aerodynamic coefficient fitting.
+"""
+from .parameters import AeroCoefficients, LineParameters, ParameterError
+from .static import StaticConfiguration, static_configuration
+from .model import (INPUT_NAMES, GallopingModel, ModelDivergedError, SimulationResult,
+                    amplitudes, coordinate_names, output_names)
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "AeroCoefficients", "LineParameters", "ParameterError", "StaticConfiguration",
+    "static_configuration", "GallopingModel", "ModelDivergedError", "SimulationResult",
+    "INPUT_NAMES", "amplitudes", "coordinate_names", "output_names", "__version__",
+]

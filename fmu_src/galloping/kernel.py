@@ -1,0 +1,250 @@
+"""Compiled kernel: the nonlinear right-hand side, RK4 stepping and the outputs.
+
+This is the only place where the equations of motion of MODEL.md s.3-7 are evaluated.
+The module is self-contained (numpy, numba and math only) because ``jit.py`` imports it
+from a content-addressed copy in a per-user cache folder, so that numba's on-disk cache
+survives fmpy extracting every FMU into a new temporary folder.
+
+Layouts (N modes per direction, nq quadrature points):
+
+- state ``s`` (6N): ``q_v[0:N], q_w[N:2N], q_theta[2N:3N]`` [m, m, rad] then their rates
+  [m/s, m/s, rad/s];
+- inputs ``u`` (N_INPUTS): see the ``IN_*`` indices (wind speed [m/s], support
+  displacements [m], support velocities [m/s] and accelerations [m/s^2]);
+- parameters ``P`` (N_PARAMS): see the ``P_*`` indices;
+- outputs (3N + N_EXTRA_OUTPUTS): the 3N modal coordinates, then ``OUT_*`` offsets.
+"""
+import math
+
+import numpy as np
+from numba import njit
+
+# indices into the scalar parameter vector P
+P_H = 0          # horizontal static tension H [N]
+P_EA_LE = 1      # EA / L_e [N/m]
+P_GJ = 2         # torsional stiffness [N m^2/rad]
+P_M = 3          # mass per unit length [kg/m]
+P_ER = 4         # eccentricity e_r [m]
+P_COS0 = 5       # cos(theta0)
+P_SIN0 = 6       # sin(theta0)
+P_RHO = 7        # air density [kg/m^3]
+P_D = 8          # diameter [m]
+P_RC = 9         # aerodynamic arm R_c [m]
+P_L = 10         # span [m]
+P_SLOPE_A = 11   # y0_x(0) [-]
+P_SLOPE_B = 12   # y0_x(l) [-]
+P_LIMIT_DISP = 13   # |q_v|, |q_w| beyond this [m] = diverged
+P_LIMIT_THETA = 14  # |q_theta| beyond this [rad] = diverged
+N_PARAMS = 15
+
+# indices into the input vector
+IN_U = 0
+IN_UA = 1
+IN_VA = 2
+IN_WA = 3
+IN_UB = 4
+IN_VB = 5
+IN_WB = 6
+IN_VA_T = 7
+IN_WA_T = 8
+IN_VB_T = 9
+IN_WB_T = 10
+IN_VA_TT = 11
+IN_WA_TT = 12
+IN_VB_TT = 13
+IN_WB_TT = 14
+N_INPUTS = 15
+
+# offsets of the outputs after the 3N modal coordinates
+OUT_V = 0        # v at l/4, l/2, 3l/4, x_probe [m]
+OUT_W = 4        # w at the same points [m]
+OUT_THETA = 8    # theta at the same points [rad]
+OUT_TAU = 12     # dynamic tension [N]
+OUT_TA = 13      # total tension at A [N]
+OUT_TB = 14      # total tension at B [N]
+OUT_FA = 15      # FA_x, FA_y, FA_z [N]
+OUT_FB = 18      # FB_x, FB_y, FB_z [N]
+OUT_ALPHA_L2 = 21  # angle of attack deviation at midspan [rad]
+N_EXTRA_OUTPUTS = 22
+
+STATUS_OK = 0
+STATUS_NOT_FINITE = 1
+STATUS_LIMIT = 2
+
+
+@njit(cache=True)
+def dynamic_tension(s, u, P, kap, c):
+    """Dynamic tension increment tau [N] (MODEL.md s.4 with the support field of s.7)."""
+    n = kap.shape[0]
+    l = P[P_L]
+    sv = (u[IN_VB] - u[IN_VA]) / l
+    sw = (u[IN_WB] - u[IN_WA]) / l
+    stretch = u[IN_UB] - u[IN_UA] + 0.5 * l * (sv * sv + sw * sw)
+    for k in range(n):
+        qv = s[k]
+        qw = s[n + k]
+        stretch += c[k] * qv + 0.5 * kap[k] * (qv * qv + qw * qw)
+    return P[P_EA_LE] * stretch
+
+
+@njit(cache=True)
+def rhs(s, u, P, minv, kap, c, damp, phiq, wq, xq, sup, aero, ds, f):
+    """Time derivative ds of the state s (MODEL.md s.3-7). f (3, N) is scratch space."""
+    n = kap.shape[0]
+    nq = wq.shape[0]
+    l = P[P_L]
+    m = P[P_M]
+    me = m * P[P_ER]
+    cos0 = P[P_COS0]
+    sin0 = P[P_SIN0]
+    rho_half_D = 0.5 * P[P_RHO] * P[P_D]
+    D = P[P_D]
+    Rc = P[P_RC]
+    U = u[IN_U]
+    tau = dynamic_tension(s, u, P, kap, c)
+    H_tau = P[P_H] + tau
+    # structural, damping and support-inertia forces (s.4, s.5, s.7)
+    acc_v = (u[IN_VA_TT], u[IN_VB_TT])
+    acc_w = (u[IN_WA_TT], u[IN_WB_TT])
+    for j in range(n):
+        sv_tt = sup[0, j] * acc_v[0] + sup[1, j] * acc_v[1]
+        sw_tt = sup[0, j] * acc_w[0] + sup[1, j] * acc_w[1]
+        f[0, j] = -H_tau * kap[j] * s[j] - tau * c[j] - damp[0, j] * s[3 * n + j] - m * sv_tt
+        f[1, j] = -H_tau * kap[j] * s[n + j] - damp[1, j] * s[4 * n + j] - m * sw_tt
+        f[2, j] = (-P[P_GJ] * kap[j] * s[2 * n + j] - damp[2, j] * s[5 * n + j]
+                   - me * (cos0 * sv_tt + sin0 * sw_tt))
+    # quasi-steady aerodynamics and centripetal terms by quadrature (s.6, s.4)
+    for i in range(nq):
+        xi = xq[i] / l
+        vt = u[IN_VA_T] * (1.0 - xi) + u[IN_VB_T] * xi
+        wt = u[IN_WA_T] * (1.0 - xi) + u[IN_WB_T] * xi
+        th = 0.0
+        tht = 0.0
+        for k in range(n):
+            ph = phiq[i, k]
+            vt += s[3 * n + k] * ph
+            wt += s[4 * n + k] * ph
+            th += s[2 * n + k] * ph
+            tht += s[5 * n + k] * ph
+        Vy = vt + Rc * tht
+        Vz = U - wt
+        q = rho_half_D * (Vy * Vy + Vz * Vz)
+        a = th - math.atan2(Vy, Vz)
+        Cy = aero[0, 0] + a * (aero[0, 1] + a * (aero[0, 2] + a * aero[0, 3]))
+        Cz = aero[1, 0] + a * (aero[1, 1] + a * (aero[1, 2] + a * aero[1, 3]))
+        Cm = aero[2, 0] + a * (aero[2, 1] + a * (aero[2, 2] + a * aero[2, 3]))
+        cent = me * tht * tht
+        Fv = q * Cy + cent * sin0
+        Fw = q * Cz - cent * cos0
+        Mt = q * D * Cm
+        for j in range(n):
+            wp = wq[i] * phiq[i, j]
+            f[0, j] += wp * Fv
+            f[1, j] += wp * Fw
+            f[2, j] += wp * Mt
+    # solve the constant 3x3 mass block of each mode
+    for j in range(n):
+        ds[j] = s[3 * n + j]
+        ds[n + j] = s[4 * n + j]
+        ds[2 * n + j] = s[5 * n + j]
+        for r in range(3):
+            ds[(3 + r) * n + j] = minv[j, r, 0] * f[0, j] + minv[j, r, 1] * f[1, j] + minv[j, r, 2] * f[2, j]
+
+
+@njit(cache=True)
+def advance(s, u, h, n_sub, P, minv, kap, c, damp, phiq, wq, xq, sup, aero):
+    """Advance s in place by n_sub classical RK4 steps of h [s]; return a STATUS_* code.
+
+    Stops at the first sub-step whose state is not finite or beyond the limits in P.
+    """
+    ns = s.shape[0]
+    n = kap.shape[0]
+    k1 = np.empty(ns)
+    k2 = np.empty(ns)
+    k3 = np.empty(ns)
+    k4 = np.empty(ns)
+    tmp = np.empty(ns)
+    f = np.empty((3, n))
+    for _ in range(n_sub):
+        rhs(s, u, P, minv, kap, c, damp, phiq, wq, xq, sup, aero, k1, f)
+        for i in range(ns):
+            tmp[i] = s[i] + 0.5 * h * k1[i]
+        rhs(tmp, u, P, minv, kap, c, damp, phiq, wq, xq, sup, aero, k2, f)
+        for i in range(ns):
+            tmp[i] = s[i] + 0.5 * h * k2[i]
+        rhs(tmp, u, P, minv, kap, c, damp, phiq, wq, xq, sup, aero, k3, f)
+        for i in range(ns):
+            tmp[i] = s[i] + h * k3[i]
+        rhs(tmp, u, P, minv, kap, c, damp, phiq, wq, xq, sup, aero, k4, f)
+        for i in range(ns):
+            s[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+        for i in range(ns):
+            if not math.isfinite(s[i]):
+                return STATUS_NOT_FINITE
+        for i in range(2 * n):
+            if abs(s[i]) > P[P_LIMIT_DISP]:
+                return STATUS_LIMIT
+        for i in range(2 * n, 3 * n):
+            if abs(s[i]) > P[P_LIMIT_THETA]:
+                return STATUS_LIMIT
+    return STATUS_OK
+
+
+@njit(cache=True)
+def outputs(s, u, P, kap, c, probe_phi, probe_x, dphi_end, out):
+    """Fill out (3N + N_EXTRA_OUTPUTS) from the state s and inputs u (MODEL.md s.6-7)."""
+    n = kap.shape[0]
+    l = P[P_L]
+    b = 3 * n
+    for k in range(3 * n):
+        out[k] = s[k]
+    for p in range(4):
+        xi = probe_x[p] / l
+        v = u[IN_VA] * (1.0 - xi) + u[IN_VB] * xi
+        w = u[IN_WA] * (1.0 - xi) + u[IN_WB] * xi
+        th = 0.0
+        for k in range(n):
+            v += s[k] * probe_phi[p, k]
+            w += s[n + k] * probe_phi[p, k]
+            th += s[2 * n + k] * probe_phi[p, k]
+        out[b + OUT_V + p] = v
+        out[b + OUT_W + p] = w
+        out[b + OUT_THETA + p] = th
+    tau = dynamic_tension(s, u, P, kap, c)
+    H_tau = P[P_H] + tau
+    sv = (u[IN_VB] - u[IN_VA]) / l
+    sw = (u[IN_WB] - u[IN_WA]) / l
+    vx0 = sv
+    vxl = sv
+    wx0 = sw
+    wxl = sw
+    for k in range(n):
+        vx0 += s[k] * dphi_end[0, k]
+        vxl += s[k] * dphi_end[1, k]
+        wx0 += s[n + k] * dphi_end[0, k]
+        wxl += s[n + k] * dphi_end[1, k]
+    fa_y = H_tau * (P[P_SLOPE_A] + vx0)
+    fa_z = H_tau * wx0
+    fb_y = -H_tau * (P[P_SLOPE_B] + vxl)
+    fb_z = -H_tau * wxl
+    out[b + OUT_TAU] = tau
+    out[b + OUT_FA] = H_tau
+    out[b + OUT_FA + 1] = fa_y
+    out[b + OUT_FA + 2] = fa_z
+    out[b + OUT_FB] = -H_tau
+    out[b + OUT_FB + 1] = fb_y
+    out[b + OUT_FB + 2] = fb_z
+    out[b + OUT_TA] = math.sqrt(H_tau * H_tau + fa_y * fa_y + fa_z * fa_z)
+    out[b + OUT_TB] = math.sqrt(H_tau * H_tau + fb_y * fb_y + fb_z * fb_z)
+    # angle of attack at midspan (probe point 1 is l/2), as in rhs
+    vt = 0.5 * (u[IN_VA_T] + u[IN_VB_T])
+    wt = 0.5 * (u[IN_WA_T] + u[IN_WB_T])
+    th = 0.0
+    tht = 0.0
+    for k in range(n):
+        ph = probe_phi[1, k]
+        vt += s[3 * n + k] * ph
+        wt += s[4 * n + k] * ph
+        th += s[2 * n + k] * ph
+        tht += s[5 * n + k] * ph
+    out[b + OUT_ALPHA_L2] = th - math.atan2(vt + P[P_RC] * tht, u[IN_U] - wt)

@@ -1,0 +1,150 @@
+"""Linear analysis of the model about its static state.
+
+Everything here linearises the compiled right-hand side itself (central differences),
+so the eigenvalues belong to exactly the equations that are integrated.
+
+- :func:`natural_frequencies`: no wind, no damping (MODEL.md s.4, Irvine theory).
+- :func:`aeroelastic_eigenvalues`: the linearised system at wind speed U, damping and
+  aerodynamics included (MODEL.md s.5-6).
+- :func:`onset_speeds`: for each mode, the lowest wind speed at which its eigenvalue
+  crosses into the right half-plane (the galloping onset; Den Hartog for in-plane).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import brentq, fsolve
+
+from .model import GallopingModel
+from .parameters import AeroCoefficients, LineParameters
+
+#: Relative perturbation for the central-difference Jacobian (on unit-scaled states).
+JACOBIAN_STEP = 1e-6
+
+
+def static_equilibrium(model: GallopingModel, U: float) -> np.ndarray:
+    """State (6N) of static equilibrium under the mean wind U [m/s]: zero unless the
+    aerodynamic coefficients have constant terms (then a static swing and twist)."""
+    N = model.n_modes
+    rows = model.aero
+    if not np.any(rows[:, 0]) or U == 0.0:
+        return np.zeros(model.n_states)
+    inputs = model.inputs(U)
+
+    def residual(q):
+        s = np.concatenate([q, np.zeros(3 * N)])
+        return model.rhs(s, inputs)[3 * N:]
+
+    q = fsolve(residual, np.zeros(3 * N), xtol=1e-13)
+    return np.concatenate([q, np.zeros(3 * N)])
+
+
+def jacobian(model: GallopingModel, U: float, state: np.ndarray | None = None) -> np.ndarray:
+    """d(rhs)/d(state) [6N x 6N] at ``state`` (default: the static equilibrium at U)."""
+    s0 = static_equilibrium(model, U) if state is None else np.asarray(state, dtype=float)
+    inputs = model.inputs(U)
+    n = model.n_states
+    J = np.empty((n, n))
+    for i in range(n):
+        h = JACOBIAN_STEP * max(1.0, abs(s0[i]))
+        sp, sm = s0.copy(), s0.copy()
+        sp[i] += h
+        sm[i] -= h
+        J[:, i] = (model.rhs(sp, inputs) - model.rhs(sm, inputs)) / (2.0 * h)
+    return J
+
+
+@dataclass(frozen=True)
+class Mode:
+    """One linear mode: ``label`` like 'v1' (dominant coordinate), frequency [Hz],
+    eigenvalue [1/s] (growth rate = real part) and the modal participation of the
+    in-plane, out-of-plane and torsional coordinates [-] (sums to 1)."""
+
+    label: str
+    frequency: float
+    eigenvalue: complex
+    participation: tuple
+    vector: np.ndarray
+
+    @property
+    def growth_rate(self) -> float:
+        """Real part of the eigenvalue [1/s]; > 0 means galloping grows."""
+        return float(self.eigenvalue.real)
+
+    @property
+    def damping_ratio(self) -> float:
+        """-Re(lambda)/|lambda| [-]."""
+        return float(-self.eigenvalue.real / abs(self.eigenvalue))
+
+
+def _modes(model: GallopingModel, J: np.ndarray) -> list[Mode]:
+    N = model.n_modes
+    lam, vec = np.linalg.eig(J)
+    keep = lam.imag > 1e-9
+    lam, vec = lam[keep], vec[:, keep]
+    modes = []
+    for i in np.argsort(lam.imag):
+        disp = vec[:3 * N, i]
+        # weigh torsion by the mass-equivalent arm sqrt(I/m) so that the labels compare
+        # kinetic energies, not metres with radians
+        arm = np.sqrt(model.params.I / model.params.m)
+        weights = np.abs(disp) ** 2
+        weights[2 * N:] *= arm**2
+        share = weights / weights.sum()
+        j = int(np.argmax(share))
+        label = f"{('v', 'w', 'theta')[j // N]}{j % N + 1}"
+        part = tuple(float(share[d * N:(d + 1) * N].sum()) for d in range(3))
+        modes.append(Mode(label, float(lam[i].imag / (2 * np.pi)), complex(lam[i]), part,
+                          vec[:, i]))
+    return modes
+
+
+def natural_frequencies(params: LineParameters) -> list[Mode]:
+    """Undamped modes without air (rho_a = 0, all damping ratios 0), sorted by frequency."""
+    bare = params.with_changes(rho_a=0.0, xi_v=(0.0,), xi_w=(0.0,), xi_theta=(0.0,))
+    model = GallopingModel(bare)
+    return _modes(model, jacobian(model, 0.0, np.zeros(model.n_states)))
+
+
+def aeroelastic_eigenvalues(model: GallopingModel, U: float) -> list[Mode]:
+    """Modes of the system linearised about its static state at wind speed U [m/s]."""
+    return _modes(model, jacobian(model, U))
+
+
+def _growth(model: GallopingModel, U: float, label: str) -> float:
+    modes = [m for m in aeroelastic_eigenvalues(model, U) if m.label == label]
+    if not modes:
+        return float("nan")
+    return max(m.growth_rate for m in modes)
+
+
+def onset_speeds(model: GallopingModel, U_max: float = 30.0, n_grid: int = 61,
+                 U_min: float = 0.01) -> dict[str, float | None]:
+    """Lowest wind speed [m/s] in [U_min, U_max] at which each labelled mode becomes
+    unstable (None if it stays stable), refined by Brent's method to 1e-6 m/s."""
+    grid = np.linspace(U_min, U_max, n_grid)
+    labels = [m.label for m in aeroelastic_eigenvalues(model, grid[0])]
+    rates = {lab: [] for lab in labels}
+    for U in grid:
+        for lab in labels:
+            rates[lab].append(_growth(model, U, lab))
+    onset: dict[str, float | None] = {}
+    for lab in labels:
+        r = np.asarray(rates[lab])
+        crossing = np.nonzero((r[:-1] < 0.0) & (r[1:] >= 0.0))[0]
+        if crossing.size == 0:
+            onset[lab] = grid[0] if r[0] >= 0 else None
+            continue
+        a, b = grid[crossing[0]], grid[crossing[0] + 1]
+        onset[lab] = float(brentq(lambda U: _growth(model, U, lab), a, b, xtol=1e-6))
+    return onset
+
+
+def den_hartog_onset(params: LineParameters, frequency: float, xi: float) -> float:
+    """Den Hartog's onset U_cr = 8 pi m f xi / (rho_a D |r_y1|) [m/s] (MODEL.md s.6)."""
+    return 8.0 * np.pi * params.m * frequency * xi / (params.rho_a * params.D * abs(params.aero.r_y1))
+
+
+__all__ = ["Mode", "aeroelastic_eigenvalues", "den_hartog_onset", "jacobian",
+           "natural_frequencies", "onset_speeds", "static_equilibrium", "AeroCoefficients"]

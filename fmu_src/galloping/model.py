@@ -1,0 +1,249 @@
+"""The steppable galloping-line model: Galerkin assembly (MODEL.md s.4-5) over the
+compiled kernel, with the state as a plain float vector.
+
+>>> model = GallopingModel(LineParameters())
+>>> state = model.initial_state({"q_v1": 0.01})
+>>> inputs = model.inputs(U=5.0)
+>>> model.advance(state, inputs, 0.05)      # in place; returns a status code
+0
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Callable, Mapping, Sequence
+
+import numpy as np
+
+from .jit import load_kernel
+from .parameters import LineParameters
+from .static import StaticConfiguration, gauss_legendre, static_configuration
+
+#: Divergence limits: a modal displacement beyond LIMIT_DISPLACEMENT_FRACTION * l, or a
+#: torsion coordinate beyond LIMIT_THETA, means the run has left the model's validity.
+LIMIT_DISPLACEMENT_FRACTION = 0.5
+LIMIT_THETA = 20.0 * math.pi
+#: The RK4 step is also capped at this fraction of the shortest linear period / (2 pi).
+RK4_OMEGA_H_MAX = 0.25
+
+INPUT_NAMES = ("U", "uA", "vA", "wA", "uB", "vB", "wB",
+               "vA_dot", "wA_dot", "vB_dot", "wB_dot",
+               "vA_ddot", "wA_ddot", "vB_ddot", "wB_ddot")
+
+STATUS_TEXT = {0: "ok", 1: "the state is no longer finite",
+               2: "the state left the model's range"}
+
+
+def coordinate_names(n_modes: int) -> list[str]:
+    """q_v1..q_vN, q_w1..q_wN, q_theta1..q_thetaN (the order of the state vector)."""
+    return [f"q_{d}{k}" for d in ("v", "w", "theta") for k in range(1, n_modes + 1)]
+
+
+def output_names(n_modes: int) -> list[str]:
+    """Names of the entries of :meth:`GallopingModel.outputs`, in order."""
+    points = ("l4", "l2", "3l4", "probe")
+    return (coordinate_names(n_modes)
+            + [f"{f}_{p}" for f in ("v", "w", "theta") for p in points]
+            + ["tau", "T_A", "T_B", "FA_x", "FA_y", "FA_z", "FB_x", "FB_y", "FB_z", "alpha_l2"])
+
+
+class ModelDivergedError(RuntimeError):
+    """Raised by :meth:`GallopingModel.simulate` when a step fails."""
+
+
+@dataclass
+class SimulationResult:
+    """Time histories: ``time`` [s], ``outputs`` (n_t, n_out) named by ``names``,
+    ``states`` (n_t, 6N)."""
+
+    time: np.ndarray
+    outputs: np.ndarray
+    states: np.ndarray
+    names: list
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.outputs[:, self.names.index(name)]
+
+
+class GallopingModel:
+    """The Galerkin model of one span for validated parameters.
+
+    Attributes hold the assembled modal quantities (MODEL.md s.4-5): ``kappa`` [1/m],
+    ``c`` [-], ``mass_blocks`` (N, 3, 3) [kg, kg m, kg m^2 per metre of span x l/2],
+    ``omega_v``, ``omega_w``, ``omega_theta`` [rad/s] (uncoupled linear frequencies),
+    ``damping`` (3, N) [N s/m, N s/m, N m s]. ``internal_step`` [s] is the largest RK4
+    step; every communication step is cut into equal sub-steps no longer than it.
+    """
+
+    def __init__(self, params: LineParameters):
+        p = params.validate()
+        self.params = p
+        self.kernel = load_kernel()
+        N = self.n_modes = int(p.n_modes)
+        st: StaticConfiguration = static_configuration(p)
+        self.static = st
+        k = np.arange(1, N + 1, dtype=float)
+        half = 0.5 * p.l
+        self.kappa = (k * np.pi / p.l) ** 2 * half
+        self.c = np.array(st.c, dtype=float)
+        EA_Le = p.EA / st.effective_length
+        mh, Ih = p.m * half, p.I * half
+        self.omega_v = np.sqrt((p.H * self.kappa + EA_Le * self.c**2) / mh)
+        self.omega_w = np.sqrt(p.H * self.kappa / mh)
+        self.omega_theta = np.sqrt(p.GJ * self.kappa / Ih)
+        cos0, sin0 = math.cos(p.theta0), math.sin(p.theta0)
+        blocks = np.zeros((N, 3, 3))
+        blocks[:, 0, 0] = blocks[:, 1, 1] = mh
+        blocks[:, 2, 2] = Ih
+        blocks[:, 0, 2] = blocks[:, 2, 0] = mh * p.e_r * cos0
+        blocks[:, 1, 2] = blocks[:, 2, 1] = mh * p.e_r * sin0
+        self.mass_blocks = blocks
+        self.minv = np.ascontiguousarray(np.linalg.inv(blocks))
+        xi = np.array([[p.damping_ratio(d, j) for j in range(1, N + 1)]
+                       for d in ("v", "w", "theta")])
+        self.damping = np.ascontiguousarray(
+            2.0 * xi * np.vstack([self.omega_v * mh, self.omega_w * mh, self.omega_theta * Ih]))
+        xg, wg = gauss_legendre(p.n_quad)
+        self.xq = np.ascontiguousarray(xg * p.l)
+        self.wq = np.ascontiguousarray(wg * p.l)
+        self.phiq = np.ascontiguousarray(np.sin(np.outer(self.xq, k) * np.pi / p.l))
+        # int phi_j (1 - x/l) dx = l/(j pi), int phi_j x/l dx = -l cos(j pi)/(j pi)
+        self.support_integrals = np.ascontiguousarray(
+            np.vstack([p.l / (k * np.pi), -p.l * np.cos(k * np.pi) / (k * np.pi)]))
+        self.aero = np.ascontiguousarray(np.array(p.aero.as_rows(), dtype=float))
+        self.probe_x = np.array([0.25 * p.l, 0.5 * p.l, 0.75 * p.l, p.x_probe])
+        self.probe_phi = np.ascontiguousarray(np.sin(np.outer(self.probe_x, k) * np.pi / p.l))
+        self.dphi_end = np.ascontiguousarray(
+            np.vstack([k * np.pi / p.l, k * np.pi / p.l * np.cos(k * np.pi)]))
+        K = self.kernel
+        P = np.zeros(K.N_PARAMS)
+        P[K.P_H], P[K.P_EA_LE], P[K.P_GJ], P[K.P_M] = p.H, EA_Le, p.GJ, p.m
+        P[K.P_ER], P[K.P_COS0], P[K.P_SIN0] = p.e_r, cos0, sin0
+        P[K.P_RHO], P[K.P_D], P[K.P_RC], P[K.P_L] = p.rho_a, p.D, p.R_c_effective, p.l
+        P[K.P_SLOPE_A], P[K.P_SLOPE_B] = st.slope_A, st.slope_B
+        P[K.P_LIMIT_DISP], P[K.P_LIMIT_THETA] = LIMIT_DISPLACEMENT_FRACTION * p.l, LIMIT_THETA
+        self.P = P
+        omega_max = max(self.omega_v.max(), self.omega_w.max(), self.omega_theta.max())
+        self.internal_step = min(p.max_internal_step, RK4_OMEGA_H_MAX / omega_max)
+        self.n_states = 6 * N
+        self.coordinate_names = coordinate_names(N)
+        self.output_names = output_names(N)
+        self._rhs_args = (self.P, self.minv, self.kappa, self.c, self.damping, self.phiq,
+                          self.wq, self.xq, self.support_integrals, self.aero)
+        self._out_args = (self.P, self.kappa, self.c, self.probe_phi, self.probe_x,
+                          self.dphi_end)
+
+    # -- vectors ----------------------------------------------------------------------
+    def initial_state(self, coordinates: Mapping[str, float] | None = None,
+                      rates: Mapping[str, float] | None = None) -> np.ndarray:
+        """State vector (6N) from {'q_v1': 0.01, ...} [m, rad] and {'q_v1': 0.0} rates."""
+        s = np.zeros(self.n_states)
+        for values, offset in ((coordinates or {}, 0), (rates or {}, 3 * self.n_modes)):
+            for name, value in values.items():
+                s[offset + self.coordinate_names.index(name)] = float(value)
+        return s
+
+    @staticmethod
+    def inputs(U: float = 0.0, **support: float) -> np.ndarray:
+        """Input vector from the wind speed U [m/s] and support motion by INPUT_NAMES
+        (displacements [m], ``*_dot`` velocities [m/s], ``*_ddot`` accelerations [m/s^2])."""
+        u = np.zeros(len(INPUT_NAMES))
+        u[0] = U
+        for name, value in support.items():
+            u[INPUT_NAMES.index(name)] = float(value)
+        return u
+
+    # -- physics ----------------------------------------------------------------------
+    def rhs(self, state: np.ndarray, inputs: np.ndarray) -> np.ndarray:
+        """ds/dt of the first-order system (MODEL.md s.3-7)."""
+        ds = np.empty(self.n_states)
+        work = np.empty((3, self.n_modes))
+        self.kernel.rhs(np.ascontiguousarray(state, dtype=float), inputs, *self._rhs_args,
+                        ds, work)
+        return ds
+
+    def substeps(self, dt: float) -> tuple[int, float]:
+        """(n, h): dt cut into n equal RK4 steps h <= internal_step."""
+        n = max(1, math.ceil(dt / self.internal_step * (1.0 - 1e-12)))
+        return n, dt / n
+
+    def advance(self, state: np.ndarray, inputs: np.ndarray, dt: float) -> int:
+        """Advance ``state`` in place by dt [s], inputs held constant; return the kernel
+        status (0 ok, 1 not finite, 2 beyond the divergence limits). On failure the state
+        is left where the failing sub-step put it: keep a copy to roll back."""
+        if dt <= 0.0:
+            return 0
+        n, h = self.substeps(dt)
+        return int(self.kernel.advance(state, inputs, h, n, *self._rhs_args))
+
+    def step(self, state: np.ndarray, inputs: np.ndarray, dt: float) -> np.ndarray:
+        """Pure version of :meth:`advance`: a new state; raises ModelDivergedError."""
+        s = np.array(state, dtype=float)
+        status = self.advance(s, inputs, dt)
+        if status:
+            raise ModelDivergedError(STATUS_TEXT[status])
+        return s
+
+    def outputs(self, state: np.ndarray, inputs: np.ndarray,
+                out: np.ndarray | None = None) -> np.ndarray:
+        """Output vector named by ``output_names`` (MODEL.md s.6-7)."""
+        if out is None:
+            out = np.empty(len(self.output_names))
+        self.kernel.outputs(state, inputs, *self._out_args, out)
+        return out
+
+    def dynamic_tension(self, state: np.ndarray, inputs: np.ndarray) -> float:
+        """tau [N] (MODEL.md s.4)."""
+        return float(self.kernel.dynamic_tension(state, inputs, self.P, self.kappa, self.c))
+
+    def mechanical_energy(self, state: np.ndarray, inputs: np.ndarray | None = None) -> float:
+        """T + V [J] of MODEL.md s.3 in modal form (kinetic with the linearised
+        eccentric coupling, strain with the H, tau^2 and GJ terms)."""
+        N = self.n_modes
+        inputs = self.inputs() if inputs is None else inputs
+        q = state[:3 * N].reshape(3, N)
+        r = state[3 * N:].reshape(3, N)
+        kinetic = 0.5 * float(np.einsum("aj,jab,bj->", r, self.mass_blocks, r))
+        tau = self.dynamic_tension(state, inputs)
+        p = self.params
+        strain = (0.5 * p.H * float(self.kappa @ (q[0] ** 2 + q[1] ** 2))
+                  + 0.5 * tau**2 / self.P[self.kernel.P_EA_LE]
+                  + 0.5 * p.GJ * float(self.kappa @ q[2] ** 2))
+        return kinetic + strain
+
+    # -- convenience ------------------------------------------------------------------
+    def simulate(self, t_end: float, dt_out: float, U: float | Callable[[float], float] = 0.0,
+                 state0: np.ndarray | None = None,
+                 support: Callable[[float], Mapping[str, float]] | None = None,
+                 progress: Callable[[float], None] | None = None) -> SimulationResult:
+        """Run from 0 to t_end [s], recording every dt_out [s]; built on :meth:`advance`.
+
+        ``U`` is a constant [m/s] or a function of time; ``support(t)`` returns support
+        inputs by INPUT_NAMES. Inputs are sampled at the start of each interval (as a
+        co-simulation master holds them).
+        """
+        n_out = int(round(t_end / dt_out))
+        s = np.zeros(self.n_states) if state0 is None else np.array(state0, dtype=float)
+        times = np.arange(n_out + 1) * dt_out
+        outs = np.empty((n_out + 1, len(self.output_names)))
+        states = np.empty((n_out + 1, self.n_states))
+        for i, t in enumerate(times):
+            u = self.inputs(U(t) if callable(U) else U, **(support(t) if support else {}))
+            states[i] = s
+            self.outputs(s, u, outs[i])
+            if i == n_out:
+                break
+            status = self.advance(s, u, dt_out)
+            if status:
+                raise ModelDivergedError(f"at t = {t + dt_out:.6g} s: {STATUS_TEXT[status]}")
+            if progress is not None:
+                progress(t + dt_out)
+        return SimulationResult(times, outs, states, list(self.output_names))
+
+
+def amplitudes(result: SimulationResult, keep_from: float,
+               names: Sequence[str] | None = None) -> dict[str, float]:
+    """Half peak-to-peak amplitude of each named output over t >= keep_from [s]."""
+    sel = result.time >= keep_from
+    names = result.names if names is None else names
+    return {n: 0.5 * float(np.ptp(result[n][sel])) for n in names}

@@ -1,0 +1,217 @@
+"""Parameters of one iced span, with Table 1 of the paper as the default.
+
+Names follow MODEL.md (and so the FMU's variable names). Every quantity is SI;
+angles are radians. ``validate()`` is the one place where input is checked: it
+raises :class:`ParameterError` whose message names the variable, the value and
+the allowed range, e.g. ``D = 0.0: must be > 0 (bare conductor diameter [m])``.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields, replace
+from typing import Tuple
+
+
+class ParameterError(ValueError):
+    """A parameter is outside its allowed range; the message names it."""
+
+    def __init__(self, name: str, value, rule: str, meaning: str = ""):
+        self.name, self.value, self.rule = name, value, rule
+        text = f"{name} = {value!r}: {rule}"
+        if meaning:
+            text += f" ({meaning})"
+        super().__init__(text)
+
+
+@dataclass(frozen=True)
+class AeroCoefficients:
+    """Cubic fits of the quasi-steady coefficients against the angle of attack (MODEL.md s.6).
+
+    ``C_y = r_y0 + r_y1 a + r_y2 a^2 + r_y3 a^3`` (likewise ``C_z``, ``C_M``), ``a`` the
+    deviation [rad] of the angle of attack from the static ice angle ``theta0``.
+    The default is the project's calibrated set of ``shared/AERO-DEFAULTS.md``: a search
+    within physically plausible bounds for the qualitative behaviour of the paper's
+    Fig. 2, *not* measured data. Units: ``r_.0`` [-], ``r_.1`` [1/rad], ``r_.2`` [1/rad^2],
+    ``r_.3`` [1/rad^3].
+    """
+
+    r_y0: float = 0.0
+    r_y1: float = -6.0
+    r_y2: float = 0.0
+    r_y3: float = 40.0
+    r_z0: float = 0.0
+    r_z1: float = -3.0
+    r_z2: float = 0.0
+    r_z3: float = 0.0
+    r_M0: float = 0.0
+    r_M1: float = -6.0
+    r_M2: float = 0.0
+    r_M3: float = 0.0
+
+    def as_rows(self) -> Tuple[Tuple[float, ...], ...]:
+        """The coefficients as ((r_y0..r_y3), (r_z0..r_z3), (r_M0..r_M3))."""
+        return tuple(
+            tuple(getattr(self, f"r_{c}{i}") for i in range(4)) for c in ("y", "z", "M")
+        )
+
+    @classmethod
+    def zero(cls, **nonzero: float) -> "AeroCoefficients":
+        """All twelve coefficients zero except those given (e.g. ``zero(r_y1=-6.0)``)."""
+        values = {f.name: 0.0 for f in fields(cls)}
+        values.update(nonzero)
+        return cls(**values)
+
+
+#: Table 1 damping ratios; for mode k > len(tuple) the last value is used (MODEL.md s.5).
+TABLE1_XI_V = (0.01, 0.012)
+TABLE1_XI_W = (0.03, 0.036)
+TABLE1_XI_THETA = (0.10, 0.12)
+
+
+@dataclass(frozen=True)
+class LineParameters:
+    """Everything that defines one span and how it is discretised (MODEL.md s.8).
+
+    Attributes
+    ----------
+    H : horizontal static tension [N]
+    l : span length between the level supports [m]
+    m : mass per unit length of the iced conductor [kg/m]
+    E : Young's modulus of the conductor [N/m^2]
+    A : cross-section area of the conductor [m^2]
+    GJ : torsional stiffness [N m^2/rad]
+    I : mass moment of inertia per unit length about the conductor axis [kg m]
+    theta0 : static ice angle above the upwind horizontal [rad]
+    rho_a : air density [kg/m^3]
+    g : gravitational acceleration [m/s^2]
+    D : bare conductor diameter [m] (LGJ-400/35 by default; not given by the paper)
+    e_r : eccentricity of the iced section's mass centre [m] (calibrated default)
+    R_c : aerodynamic arm of the torsional rate in the relative wind [m]; None -> D/2
+    xi_v, xi_w, xi_theta : modal damping ratios per mode [-] (last value repeats)
+    aero : aerodynamic coefficient set
+    n_modes : sine modes per direction N [-]
+    n_quad : Gauss-Legendre points for the aerodynamic integrals [-]
+    x_probe : position of the probe outputs along the span [m]
+    max_internal_step : largest RK4 step [s]; also capped at 0.25/omega_max
+    """
+
+    H: float = 30000.0
+    l: float = 125.88
+    m: float = 2.379
+    E: float = 4.78e10
+    A: float = 423.24e-6
+    GJ: float = 101.0
+    I: float = 0.3344e-3
+    theta0: float = math.radians(40.0)
+    rho_a: float = 1.29
+    g: float = 9.81
+    D: float = 0.02682
+    e_r: float = 0.0075
+    R_c: float | None = None
+    xi_v: Tuple[float, ...] = TABLE1_XI_V
+    xi_w: Tuple[float, ...] = TABLE1_XI_W
+    xi_theta: Tuple[float, ...] = TABLE1_XI_THETA
+    aero: AeroCoefficients = field(default_factory=AeroCoefficients)
+    n_modes: int = 2
+    n_quad: int = 16
+    x_probe: float = 40.0
+    max_internal_step: float = 0.005
+
+    # -- derived values -------------------------------------------------------------
+    @property
+    def EA(self) -> float:
+        """Axial stiffness E*A [N]."""
+        return self.E * self.A
+
+    @property
+    def R_c_effective(self) -> float:
+        """Aerodynamic arm [m]: R_c, or D/2 when R_c is None."""
+        return 0.5 * self.D if self.R_c is None else self.R_c
+
+    def damping_ratio(self, direction: str, k: int) -> float:
+        """Damping ratio of mode k (1-based) for direction 'v', 'w' or 'theta' [-]."""
+        values = {"v": self.xi_v, "w": self.xi_w, "theta": self.xi_theta}[direction]
+        return float(values[min(k, len(values)) - 1])
+
+    def with_changes(self, **changes) -> "LineParameters":
+        """A copy with some fields replaced (aerodynamic ones by their r_ names too)."""
+        aero_changes = {k: changes.pop(k) for k in list(changes) if k.startswith("r_")}
+        if aero_changes:
+            changes["aero"] = replace(changes.get("aero", self.aero), **aero_changes)
+        return replace(self, **changes)
+
+    # -- checks ---------------------------------------------------------------------
+    def validate(self) -> "LineParameters":
+        """Check every field; raise ParameterError naming the first bad one.
+
+        Returns self so that ``LineParameters(...).validate()`` can be chained.
+        """
+        positive = {
+            "H": "horizontal static tension [N]",
+            "l": "span length [m]",
+            "m": "mass per unit length [kg/m]",
+            "E": "Young's modulus [N/m^2]",
+            "A": "conductor cross-section [m^2]",
+            "GJ": "torsional stiffness [N m^2/rad]",
+            "I": "mass moment of inertia per unit length [kg m]",
+            "g": "gravitational acceleration [m/s^2]",
+            "D": "bare conductor diameter [m]",
+            "max_internal_step": "largest internal RK4 step [s]",
+        }
+        for name, meaning in positive.items():
+            _finite(name, getattr(self, name), meaning)
+            if not getattr(self, name) > 0.0:
+                raise ParameterError(name, getattr(self, name), "must be > 0", meaning)
+        _finite("theta0", self.theta0, "static ice angle [rad]")
+        if not -math.pi <= self.theta0 <= math.pi:
+            raise ParameterError("theta0", self.theta0, "must be in [-pi, pi] rad",
+                                 "static ice angle")
+        _finite("rho_a", self.rho_a, "air density [kg/m^3]")
+        if self.rho_a < 0.0:
+            raise ParameterError("rho_a", self.rho_a, "must be >= 0", "air density [kg/m^3]")
+        _finite("e_r", self.e_r, "eccentricity [m]")
+        e_max = math.sqrt(self.I / self.m)
+        if not 0.0 <= self.e_r < e_max:
+            raise ParameterError(
+                "e_r", self.e_r,
+                f"must be in [0, {e_max:.6g}) m = [0, sqrt(I/m)) so that the mass matrix "
+                "stays positive definite", "eccentricity of the iced section")
+        if self.R_c is not None:
+            _finite("R_c", self.R_c, "aerodynamic arm [m]")
+            if self.R_c < 0.0:
+                raise ParameterError("R_c", self.R_c, "must be >= 0", "aerodynamic arm [m]")
+        for name in ("xi_v", "xi_w", "xi_theta"):
+            values = getattr(self, name)
+            if len(values) == 0:
+                raise ParameterError(name, values, "needs at least one damping ratio")
+            for k, xi in enumerate(values, start=1):
+                label = f"{name}{k}"
+                _finite(label, xi, "modal damping ratio [-]")
+                if xi < 0.0:
+                    raise ParameterError(label, xi, "must be >= 0", "modal damping ratio")
+        for name, value in zip((f.name for f in fields(AeroCoefficients)),
+                               (getattr(self.aero, f.name) for f in fields(AeroCoefficients))):
+            _finite(name, value, "aerodynamic fitting coefficient")
+        _integer("n_modes", self.n_modes, 1, "sine modes per direction")
+        _integer("n_quad", self.n_quad, 4, "Gauss-Legendre points")
+        _finite("x_probe", self.x_probe, "probe position [m]")
+        if not 0.0 <= self.x_probe <= self.l:
+            raise ParameterError("x_probe", self.x_probe, f"must be in [0, l] = [0, {self.l}] m",
+                                 "probe position along the span")
+        return self
+
+
+def _finite(name: str, value, meaning: str = "") -> None:
+    try:
+        ok = math.isfinite(float(value))
+    except (TypeError, ValueError):
+        raise ParameterError(name, value, "must be a real number", meaning) from None
+    if not ok:
+        raise ParameterError(name, value, "must be finite", meaning)
+
+
+def _integer(name: str, value, minimum: int, meaning: str) -> None:
+    if isinstance(value, bool) or not float(value).is_integer():
+        raise ParameterError(name, value, "must be an integer", meaning)
+    if int(value) < minimum:
+        raise ParameterError(name, value, f"must be >= {minimum}", meaning)
