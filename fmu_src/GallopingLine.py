@@ -6,11 +6,17 @@ content-derived name, so that the FMU runs the code it carries even when the hos
 another version imported, and each of several FMUs in one process runs its own.
 pythonfmu finds the class by the literal line ``class <Name>(Fmi2Slave):``.
 """
-import importlib.util
-import os
-import sys
+# first: give back the reference that pythonfmu 0.7.0 takes from this module's globals at
+# every instantiate, and hold its PyState (see galloping_fmi/exit_guard.py)
+from galloping_fmi.exit_guard import protect_process
 
-from pythonfmu import Fmi2Slave
+protect_process(globals())
+
+import importlib.util  # noqa: E402
+import os  # noqa: E402
+import sys  # noqa: E402
+
+from pythonfmu import Fmi2Slave  # noqa: E402
 
 
 def _carried_adapter(resources):
@@ -28,7 +34,9 @@ class GallopingLine(Fmi2Slave):
 
     def __new__(cls, **kwargs):
         resources = kwargs.get("resources") or sys.path[0]
-        return _carried_adapter(resources).GallopingLineAdapter(**kwargs)
+        instance = _carried_adapter(resources).GallopingLineAdapter(**kwargs)
+        instance.entry_class = cls  # the class object pythonfmu holds a reference to
+        return instance
 
     def do_step(self, current_time, step_size):  # never called: __new__ returns the adapter
         raise NotImplementedError

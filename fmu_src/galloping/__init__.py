@@ -8,12 +8,12 @@ aeroelastic eigenvalues, galloping onset) and aerodynamic coefficient fitting.
 from .parameters import AeroCoefficients, LineParameters, ParameterError
 from .static import StaticConfiguration, static_configuration
 from .model import (INPUT_NAMES, GallopingModel, ModelDivergedError, SimulationResult,
-                    amplitudes, coordinate_names, output_names)
+                    amplitudes, coordinate_names, limit_cycle_amplitude, output_names)
 
 __version__ = "0.1.0"
 
 __all__ = [
     "AeroCoefficients", "LineParameters", "ParameterError", "StaticConfiguration",
     "static_configuration", "GallopingModel", "ModelDivergedError", "SimulationResult",
-    "INPUT_NAMES", "amplitudes", "coordinate_names", "output_names", "__version__",
+    "INPUT_NAMES", "amplitudes", "limit_cycle_amplitude", "coordinate_names", "output_names", "__version__",
 ]

@@ -23,14 +23,16 @@ from .parameters import AeroCoefficients, LineParameters
 JACOBIAN_STEP = 1e-6
 
 
-def static_equilibrium(model: GallopingModel, U: float) -> np.ndarray:
-    """State (6N) of static equilibrium under the mean wind U [m/s]: zero unless the
-    aerodynamic coefficients have constant terms (then a static swing and twist)."""
+def static_equilibrium(model: GallopingModel, U: float = 0.0,
+                       inputs: np.ndarray | None = None) -> np.ndarray:
+    """State (6N) of static equilibrium under the mean wind U [m/s], or under full
+    ``inputs`` (static support displacements): zero when the wind has no constant
+    coefficients and the supports do not move, else solved with fsolve to 1e-13."""
     N = model.n_modes
-    rows = model.aero
-    if not np.any(rows[:, 0]) or U == 0.0:
-        return np.zeros(model.n_states)
-    inputs = model.inputs(U)
+    if inputs is None:
+        if not np.any(model.aero[:, 0]) or U == 0.0:
+            return np.zeros(model.n_states)
+        inputs = model.inputs(U)
 
     def residual(q):
         s = np.concatenate([q, np.zeros(3 * N)])

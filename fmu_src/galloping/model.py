@@ -241,9 +241,16 @@ class GallopingModel:
         return SimulationResult(times, outs, states, list(self.output_names))
 
 
+def limit_cycle_amplitude(time: np.ndarray, values: np.ndarray, keep_from: float) -> float:
+    """Half peak-to-peak of ``values`` over time >= keep_from [s] (same unit as values)."""
+    sel = np.asarray(time) >= keep_from
+    if not np.any(sel):
+        raise ValueError(f"keep_from = {keep_from}: no sample at or after it (last t = {time[-1]})")
+    return 0.5 * float(np.ptp(np.asarray(values)[sel]))
+
+
 def amplitudes(result: SimulationResult, keep_from: float,
                names: Sequence[str] | None = None) -> dict[str, float]:
-    """Half peak-to-peak amplitude of each named output over t >= keep_from [s]."""
-    sel = result.time >= keep_from
+    """:func:`limit_cycle_amplitude` of each named output of a SimulationResult."""
     names = result.names if names is None else names
-    return {n: 0.5 * float(np.ptp(result[n][sel])) for n in names}
+    return {n: limit_cycle_amplitude(result.time, result[n], keep_from) for n in names}

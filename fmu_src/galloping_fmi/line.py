@@ -18,6 +18,8 @@ Messages reach the importer's logger when logging is on (fmpy: ``debug_logging=T
 """
 from __future__ import annotations
 
+import ctypes
+import functools
 import json
 import math
 from pathlib import Path
@@ -27,7 +29,6 @@ from pythonfmu import DefaultExperiment, Fmi2Causality, Fmi2Slave, Fmi2Variabili
 from pythonfmu.enums import Fmi2Status
 
 from . import carried
-from .exit_guard import protect_process, slave_module_globals
 from .variables import Variable, line_variables
 
 #: Written by build_fmu.py into resources/; absent in development (then N = 2).
@@ -37,6 +38,35 @@ _CAUSALITY = {"input": Fmi2Causality.input, "output": Fmi2Causality.output,
               "parameter": Fmi2Causality.parameter}
 _VARIABILITY = {"input": Fmi2Variability.continuous, "output": Fmi2Variability.continuous,
                 "parameter": Fmi2Variability.fixed}
+
+
+def _keep_alive_through_fatal(slave) -> None:
+    """Counter a third pythonfmu 0.7.0 defect before an exception leaves a slave method.
+
+    On a Python exception its export library calls ``cleanPyObject()``, releasing its
+    references to the instance, the class it instantiated and the log list, without
+    clearing the pointers; ``fmi2FreeInstance`` later releases them again, so freeing an
+    instance after fmi2Fatal crashed the host (measured: segmentation fault in fmpy).
+    One extra reference to each object, per exception, balances the second release.
+    """
+    for obj in (slave, getattr(slave, "entry_class", None), slave.log_queue):
+        if obj is not None:
+            ctypes.pythonapi.Py_IncRef(ctypes.py_object(obj))
+
+
+def _fatal_on_error(method):
+    """Log any exception with status fatal and re-raise it safely (importer: fmi2Fatal)."""
+    @functools.wraps(method)
+    def wrapper(self, *args):
+        try:
+            return method(self, *args)
+        except Exception as err:
+            if not getattr(err, "already_logged", False):
+                self.log(f"GallopingLine: {method.__name__} failed: {type(err).__name__}: {err}",
+                         status=Fmi2Status.fatal)
+            _keep_alive_through_fatal(self)
+            raise
+    return wrapper
 
 
 def _never_called():  # getters/setters are bypassed: get_real/set_real use the arrays
@@ -66,7 +96,6 @@ class GallopingLineAdapter(Fmi2Slave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self.modelName = "GallopingLine"
-        self.guard_message = protect_process(slave_module_globals(type(self), self.resources))
         res = Path(self.resources) if self.resources else None
         if res is not None and (res / "galloping" / "__init__.py").is_file():
             self.physics = carried.load_package(res / "galloping")  # the physics it carries
@@ -126,11 +155,13 @@ class GallopingLineAdapter(Fmi2Slave):
         names = self.physics.coordinate_names(self.n_modes)
         return self.model.initial_state({n: self._value(f"{n}_start") for n in names})
 
+    @_fatal_on_error
     def exit_initialization_mode(self):
         try:
             params = self._parameters().validate()
         except self.physics.ParameterError as err:
             self.log(f"GallopingLine: invalid parameter {err}", status=Fmi2Status.error)
+            err.already_logged = True
             raise
         if params != self.model.params:
             self.model = self.physics.GallopingModel(params)
@@ -139,6 +170,7 @@ class GallopingLineAdapter(Fmi2Slave):
         self.initialized = True
         self.model.outputs(self.state, self._inputs, self._outputs)
 
+    @_fatal_on_error
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
         self.time = float(start_time)
 
@@ -148,14 +180,20 @@ class GallopingLineAdapter(Fmi2Slave):
         return False
 
     def do_step(self, current_time: float, step_size: float) -> bool:
+        try:
+            return self._do_step(current_time, step_size)
+        except Exception as err:  # never let an exception become fmi2Fatal mid-run
+            return self._reject(f"internal error {type(err).__name__}: {err}")
+
+    def _do_step(self, current_time: float, step_size: float) -> bool:
         if not step_size > 0.0:
             return self._reject(f"communication step size = {step_size!r}: must be > 0")
         u = self._inputs
         if not (u[0] >= 0.0 and math.isfinite(u.sum())):
             for name, value in zip(self.physics.INPUT_NAMES, u):
                 if not math.isfinite(value):
-                    return self._reject(f"input {name} = {value!r}: must be finite")
-            return self._reject(f"input U = {u[0]!r}: must be >= 0 m/s (wind toward +z; "
+                    return self._reject(f"input {name} = {float(value)!r}: must be finite")
+            return self._reject(f"input U = {float(u[0])!r}: must be >= 0 m/s (wind toward +z; "
                                 "the ice sits on the windward side)")
         before = self.state.copy()
         status = self.model.advance(self.state, u, step_size)
@@ -171,16 +209,20 @@ class GallopingLineAdapter(Fmi2Slave):
         return True
 
     # -- variable access (arrays, no per-variable getters) --------------------------------
+    @_fatal_on_error
     def get_real(self, vrs):
         flat = self._flat
         return [float(flat[vr]) for vr in vrs]
 
+    @_fatal_on_error
     def get_integer(self, vrs):
         return [int(self._flat[vr]) for vr in vrs]
 
+    @_fatal_on_error
     def set_real(self, vrs, values):
         self._set(vrs, values)
 
+    @_fatal_on_error
     def set_integer(self, vrs, values):
         self._set(vrs, values)
 
@@ -193,10 +235,12 @@ class GallopingLineAdapter(Fmi2Slave):
             self._flat[vr] = value
 
     # -- FMU state: everything needed to continue bit-identically --------------------------
+    @_fatal_on_error
     def _get_fmu_state(self):
         return {"time": self.time, "state": self.state.tolist(), "values": self._flat.tolist(),
                 "initialized": self.initialized}
 
+    @_fatal_on_error
     def _set_fmu_state(self, saved):
         self._flat[:] = saved["values"]
         self.time = float(saved["time"])
