@@ -1,0 +1,29 @@
+"""The README's promises: its nomenclature agrees with the FMU's XML, its test command is
+the one .ci/run runs."""
+import re
+from pathlib import Path
+
+from fmpy import read_model_description
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def test_nomenclature_table_agrees_with_the_xml(line_fmu):
+    text = (ROOT / "README.md").read_text()
+    rows = re.findall(r"^\| `([^`]+)` \| (\w+) \| .* \| ([^|]+) \| ([^|]*) \|$", text, re.M)
+    table = {name: (causality, unit.strip(), default.strip()) for name, causality, unit, default in rows}
+    md = read_model_description(str(line_fmu))
+    assert len(table) == len(md.modelVariables)
+    for v in md.modelVariables:
+        causality, unit, default = table[v.name]
+        assert causality == v.causality, v.name
+        assert unit == (v.unit or "-"), v.name
+        if v.start is not None:
+            assert float(default) == float(v.start) or abs(float(default) / float(v.start) - 1) < 1e-5, v.name
+
+
+def test_ci_runs_the_readme_test_command():
+    readme = (ROOT / "README.md").read_text()
+    ci = (ROOT / ".ci" / "run").read_text()
+    command = 'python -m pip install -e ".[test]" && python -m pytest -q'
+    assert command in readme and command in ci
