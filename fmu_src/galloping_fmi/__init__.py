@@ -1,0 +1,1 @@
+"""Adapters that wrap the galloping power-line model as pythonfmu FMUs."""

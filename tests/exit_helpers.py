@@ -1,0 +1,259 @@
+"""Helpers to run pythonfmu FMUs in fresh processes and check how those processes exit.
+
+Used by ``tests/test_process_exit_demo.py`` and ``benchmarks/exit_crash_check.py``:
+
+- :func:`compile_c_host` builds ``tests/c_host/fmu_host.c``, a minimal FMI 2.0 C importer;
+- :func:`run_c_host` runs an FMU in that C host (a process with no Python of its own);
+- :func:`run_fmpy_process` runs an FMU with fmpy in a fresh Python process;
+- :func:`build_exit_demo_fmu` builds a tiny FMU (thin slave script + model class written
+  into a temporary folder, ``fmu_src/galloping_fmi`` as a project folder) whose slave
+  script calls ``galloping_fmi.exit_guard.protect_process(globals())``.
+
+Both runners print ``value_reference_0 = <value>`` (``%.17g``) with the final value of the
+Real with value reference 0, so callers can check the result the same way for both hosts.
+A process killed by a signal has a negative ``returncode`` (-6 for SIGABRT, -11 for
+SIGSEGV), a shell would report 134 and 139.
+"""
+from __future__ import annotations
+
+import os
+import shutil
+import site
+import subprocess
+import sys
+import sysconfig
+import tempfile
+import textwrap
+import xml.etree.ElementTree as ET
+import zipfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+C_HOST_SOURCE = ROOT / "tests" / "c_host" / "fmu_host.c"
+GALLOPING_FMI = ROOT / "fmu_src" / "galloping_fmi"
+GUARD_ENV_VAR = "GALLOPING_DISABLE_EXIT_GUARD"
+TIMEOUT_S = 180
+
+
+def compile_c_host(tmp_dir) -> Path:
+    """Compile the C host with gcc; return the executable's path.
+
+    Parameters
+    ----------
+    tmp_dir : path-like
+        Folder for the executable.
+
+    Returns
+    -------
+    pathlib.Path
+        ``<tmp_dir>/fmu_host``.
+    """
+    gcc = shutil.which("gcc")
+    if gcc is None:
+        raise RuntimeError("gcc is needed to build tests/c_host/fmu_host.c")
+    exe = Path(tmp_dir) / "fmu_host"
+    subprocess.run([gcc, "-std=c99", "-O1", "-Wall", "-Wextra", "-o", str(exe), str(C_HOST_SOURCE), "-ldl"],
+                   check=True, capture_output=True, text=True)
+    return exe
+
+
+def python_runtime_env() -> dict[str, str]:
+    """Variables that let a C process load this interpreter's libpython and packages.
+
+    The pythonfmu binary is not linked against libpython, so a C importer must preload
+    it; ``PYTHONHOME`` selects this interpreter's standard library and ``PYTHONPATH`` its
+    site-packages (numpy, pythonfmu, ...).
+    """
+    libdir = sysconfig.get_config_var("LIBDIR")
+    soname = sysconfig.get_config_var("INSTSONAME")
+    libpython = Path(libdir or "") / (soname or "")
+    if not (libdir and soname and libpython.is_file()):
+        raise RuntimeError(f"no shared libpython for this interpreter (looked for {libpython})")
+    site_dirs = list(site.getsitepackages())
+    user_site = site.getusersitepackages()
+    if site.ENABLE_USER_SITE and user_site and os.path.isdir(user_site):
+        site_dirs.append(user_site)
+    return {"LD_PRELOAD": str(libpython), "PYTHONHOME": sys.base_prefix,
+            "PYTHONPATH": os.pathsep.join(site_dirs)}
+
+
+def read_fmu_identity(unzipped_dir) -> tuple[str, str]:
+    """(modelIdentifier of CoSimulation, guid) from an unzipped FMU's modelDescription.xml."""
+    root = ET.parse(Path(unzipped_dir) / "modelDescription.xml").getroot()
+    cosim = root.find("CoSimulation")
+    if cosim is None:
+        raise ValueError("the FMU has no CoSimulation element")
+    return cosim.get("modelIdentifier"), root.get("guid")
+
+
+def _environment(extra_env: dict[str, str] | None) -> dict[str, str]:
+    env = dict(os.environ)
+    env.pop(GUARD_ENV_VAR, None)  # the guard is on unless a caller turns it off
+    env.update(extra_env or {})
+    return env
+
+
+def run_c_host(host, fmu_path, n_steps: int, step: float, tmp_dir,
+               extra_env: dict[str, str] | None = None) -> subprocess.CompletedProcess:
+    """Unzip the FMU and run it in the C host; return the finished process.
+
+    Parameters
+    ----------
+    host : path-like
+        Executable from :func:`compile_c_host`.
+    fmu_path : path-like
+        The .fmu file.
+    n_steps : int
+        Number of ``fmi2DoStep`` calls.
+    step : float
+        Communication step size. [s]
+    tmp_dir : path-like
+        Folder in which a new sub-folder receives the unzipped FMU.
+    extra_env : dict, optional
+        Further environment variables (e.g. ``{"GALLOPING_DISABLE_EXIT_GUARD": "1"}``).
+
+    Returns
+    -------
+    subprocess.CompletedProcess
+        With text ``stdout``/``stderr`` and ``returncode``.
+    """
+    unzipped = Path(tempfile.mkdtemp(prefix="unzipped_", dir=tmp_dir))
+    with zipfile.ZipFile(fmu_path) as archive:
+        archive.extractall(unzipped)
+    model_identifier, guid = read_fmu_identity(unzipped)
+    env = _environment(extra_env)
+    env.update(python_runtime_env())
+    return subprocess.run([str(host), str(unzipped), model_identifier, guid, str(n_steps), repr(float(step))],
+                          env=env, capture_output=True, text=True, timeout=TIMEOUT_S)
+
+
+_FMPY_SCRIPT = textwrap.dedent("""
+    import sys
+    from fmpy import read_model_description, simulate_fmu
+    fmu, stop_time, step, repeat = sys.argv[1], float(sys.argv[2]), float(sys.argv[3]), int(sys.argv[4])
+    variables = read_model_description(fmu).modelVariables
+    name = next(v.name for v in variables if v.valueReference == 0 and v.type == "Real")
+    for _ in range(repeat):
+        result = simulate_fmu(fmu, stop_time=stop_time, output_interval=step, output=[name])
+        print("value_reference_0 = %.17g" % result[name][-1], flush=True)
+""")
+
+
+def run_fmpy_process(fmu_path, stop_time: float, step: float, repeat: int = 1,
+                     extra_env: dict[str, str] | None = None) -> subprocess.CompletedProcess:
+    """Simulate the FMU with fmpy in a fresh Python process; return the finished process.
+
+    Parameters
+    ----------
+    fmu_path : path-like
+        The .fmu file.
+    stop_time : float
+        Stop time of ``simulate_fmu``. [s]
+    step : float
+        ``output_interval``, the communication step. [s]
+    repeat : int, optional
+        Number of ``simulate_fmu`` calls in the same process (each extracts the FMU
+        anew, loads another copy of its binary and instantiates once).
+    extra_env : dict, optional
+        Further environment variables.
+
+    Returns
+    -------
+    subprocess.CompletedProcess
+        Its stdout has one ``value_reference_0 = ...`` line per simulation.
+    """
+    return subprocess.run([sys.executable, "-c", _FMPY_SCRIPT, str(fmu_path), repr(float(stop_time)),
+                           repr(float(step)), str(int(repeat))],
+                          env=_environment(extra_env), capture_output=True, text=True, timeout=TIMEOUT_S)
+
+
+# --------------------------------------------------------------------------------------
+# The demo FMU
+# --------------------------------------------------------------------------------------
+
+DEMO_MODEL_IDENTIFIER = "ExitDemo"
+
+_DEMO_MODEL = textwrap.dedent('''
+    """ExitDemo: output y (value reference 0) rises by the step size at every step."""
+    import sys
+
+    import numpy as np
+    from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Slave, Real
+
+    from galloping_fmi.exit_guard import last_message
+    {heavy_imports}
+
+    class ExitDemo(Fmi2Slave):
+        """y(t) = t, computed with numpy so that the host must find site-packages."""
+
+        def __init__(self, **kwargs):
+            super().__init__(**kwargs)
+            print(last_message(), file=sys.stderr)  # what the slave script's call did
+            self.y = 0.0
+            self.register_variable(Real("y", causality=Fmi2Causality.output,
+                                        initial=Fmi2Initial.exact))
+
+        def do_step(self, current_time, step_size):
+            self.y = float({advance}(self.y, step_size))
+            return True
+''')
+
+# Like the real FMU: a numba kernel and scipy loaded. They change nothing in the defects
+# but make their misuse of freed memory visible (without the guard: most C-host runs and
+# some fmpy processes crash at exit; with the plain numpy model almost none do).
+_HEAVY_IMPORTS = textwrap.dedent('''
+    import numba
+    import scipy.integrate  # noqa: F401
+
+
+    @numba.njit(cache=False)
+    def advance(y, h):
+        return y + h
+''')
+
+_DEMO_SLAVE = textwrap.dedent('''
+    """Thin pythonfmu slave script of the ExitDemo FMU."""
+    from galloping_fmi.exit_guard import protect_process
+    protect_process(globals())  # before the class import: see galloping_fmi/exit_guard.py
+    from exit_demo_model import ExitDemo
+''')
+
+
+def build_exit_demo_fmu(tmp_dir, with_numba: bool = True) -> Path:
+    """Write the ExitDemo sources into tmp_dir and build ExitDemo.fmu there.
+
+    The build runs in a subprocess (pythonfmu's builder imports the script and changes
+    ``sys.path``), with ``fmu_src`` importable for the build-time import.
+
+    Parameters
+    ----------
+    tmp_dir : path-like
+        Folder for the sources and the FMU.
+    with_numba : bool, optional
+        Advance y with a numba kernel and load scipy, as the real FMU does (default);
+        False gives a numpy-only model that starts faster.
+
+    Returns
+    -------
+    pathlib.Path
+        ``<tmp_dir>/ExitDemo.fmu``.
+    """
+    src = Path(tmp_dir) / "exit_demo_src"
+    src.mkdir(parents=True, exist_ok=True)
+    heavy = _HEAVY_IMPORTS if with_numba else ""
+    (src / "exit_demo_model.py").write_text(
+        _DEMO_MODEL.format(heavy_imports=heavy, advance="advance" if with_numba else "np.add"))
+    (src / "exit_demo.py").write_text(_DEMO_SLAVE)
+    dest = Path(tmp_dir) / f"{DEMO_MODEL_IDENTIFIER}.fmu"
+    code = textwrap.dedent(f"""
+        from pythonfmu.builder import FmuBuilder
+        FmuBuilder.build_FMU({str(src / "exit_demo.py")!r}, dest={str(dest)!r},
+                             project_files=[{str(src / "exit_demo_model.py")!r}, {str(GALLOPING_FMI)!r}],
+                             needsExecutionTool=False, canGetAndSetFMUstate=True,
+                             canSerializeFMUstate=True)
+    """)
+    env = _environment(None)
+    env["PYTHONPATH"] = os.pathsep.join(p for p in (str(GALLOPING_FMI.parent), env.get("PYTHONPATH")) if p)
+    subprocess.run([sys.executable, "-c", code], cwd=src, env=env, check=True, capture_output=True,
+                   text=True, timeout=TIMEOUT_S)
+    return dest
