@@ -70,9 +70,19 @@ N_EXTRA_OUTPUTS = 22
 STATUS_OK = 0
 STATUS_NOT_FINITE = 1
 STATUS_LIMIT = 2
+STATUS_BAD_INPUT = 3   # step(): an input is not finite, or U < 0 (nothing was advanced)
+
+# header of the packed model buffer M (see pack_views / step)
+M_N = 0          # N, modes per direction (stored as a float)
+M_NQ = 1         # n_quad (stored as a float)
+M_HEADER = 2
+
+# error_model="numpy": a division is plain IEEE division (no zero check and no Python
+# exception path in the loops); the results are bit-for-bit those of the default model.
+_JIT = dict(cache=True, error_model="numpy")
 
 
-@njit(cache=True)
+@njit(**_JIT)
 def dynamic_tension(s, u, P, kap, c):
     """Dynamic tension increment tau [N] (MODEL.md s.4 with the support field of s.7)."""
     n = kap.shape[0]
@@ -87,7 +97,7 @@ def dynamic_tension(s, u, P, kap, c):
     return P[P_EA_LE] * stretch
 
 
-@njit(cache=True)
+@njit(**_JIT)
 def rhs(s, u, P, minv, kap, c, damp, phiq, wq, xq, sup, aero, ds, f):
     """Time derivative ds of the state s (MODEL.md s.3-7). f (3, N) is scratch space."""
     n = kap.shape[0]
@@ -113,11 +123,17 @@ def rhs(s, u, P, minv, kap, c, damp, phiq, wq, xq, sup, aero, ds, f):
         f[1, j] = -H_tau * kap[j] * s[n + j] - damp[1, j] * s[4 * n + j] - m * sw_tt
         f[2, j] = (-P[P_GJ] * kap[j] * s[2 * n + j] - damp[2, j] * s[5 * n + j]
                    - me * (cos0 * sv_tt + sin0 * sw_tt))
-    # quasi-steady aerodynamics and centripetal terms by quadrature (s.6, s.4)
+    # quasi-steady aerodynamics and centripetal terms by quadrature (s.6, s.4); the
+    # loop-invariant values sit in locals (the stores into f below would otherwise make
+    # the compiled loop load them again at every point)
+    y0, y1, y2, y3 = aero[0, 0], aero[0, 1], aero[0, 2], aero[0, 3]
+    z0, z1, z2, z3 = aero[1, 0], aero[1, 1], aero[1, 2], aero[1, 3]
+    m0, m1, m2, m3 = aero[2, 0], aero[2, 1], aero[2, 2], aero[2, 3]
+    va_t, vb_t, wa_t, wb_t = u[IN_VA_T], u[IN_VB_T], u[IN_WA_T], u[IN_WB_T]
     for i in range(nq):
         xi = xq[i] / l
-        vt = u[IN_VA_T] * (1.0 - xi) + u[IN_VB_T] * xi
-        wt = u[IN_WA_T] * (1.0 - xi) + u[IN_WB_T] * xi
+        vt = va_t * (1.0 - xi) + vb_t * xi
+        wt = wa_t * (1.0 - xi) + wb_t * xi
         th = 0.0
         tht = 0.0
         for k in range(n):
@@ -130,9 +146,9 @@ def rhs(s, u, P, minv, kap, c, damp, phiq, wq, xq, sup, aero, ds, f):
         Vz = U - wt
         q = rho_half_D * (Vy * Vy + Vz * Vz)
         a = th - math.atan2(Vy, Vz)
-        Cy = aero[0, 0] + a * (aero[0, 1] + a * (aero[0, 2] + a * aero[0, 3]))
-        Cz = aero[1, 0] + a * (aero[1, 1] + a * (aero[1, 2] + a * aero[1, 3]))
-        Cm = aero[2, 0] + a * (aero[2, 1] + a * (aero[2, 2] + a * aero[2, 3]))
+        Cy = y0 + a * (y1 + a * (y2 + a * y3))
+        Cz = z0 + a * (z1 + a * (z2 + a * z3))
+        Cm = m0 + a * (m1 + a * (m2 + a * m3))
         cent = me * tht * tht
         Fv = q * Cy + cent * sin0
         Fw = q * Cz - cent * cos0
@@ -151,7 +167,7 @@ def rhs(s, u, P, minv, kap, c, damp, phiq, wq, xq, sup, aero, ds, f):
             ds[(3 + r) * n + j] = minv[j, r, 0] * f[0, j] + minv[j, r, 1] * f[1, j] + minv[j, r, 2] * f[2, j]
 
 
-@njit(cache=True)
+@njit(**_JIT)
 def advance(s, u, h, n_sub, P, minv, kap, c, damp, phiq, wq, xq, sup, aero):
     """Advance s in place by n_sub classical RK4 steps of h [s]; return a STATUS_* code.
 
@@ -190,7 +206,7 @@ def advance(s, u, h, n_sub, P, minv, kap, c, damp, phiq, wq, xq, sup, aero):
     return STATUS_OK
 
 
-@njit(cache=True)
+@njit(**_JIT)
 def outputs(s, u, P, kap, c, probe_phi, probe_x, dphi_end, out):
     """Fill out (3N + N_EXTRA_OUTPUTS) from the state s and inputs u (MODEL.md s.6-7)."""
     n = kap.shape[0]
@@ -248,3 +264,76 @@ def outputs(s, u, P, kap, c, probe_phi, probe_x, dphi_end, out):
         th += s[2 * n + k] * ph
         tht += s[5 * n + k] * ph
     out[b + OUT_ALPHA_L2] = th - math.atan2(vt + P[P_RC] * tht, u[IN_U] - wt)
+
+
+@njit(**_JIT)
+def packed_size(n, nq):
+    """Length of the packed model buffer M for N = n modes and nq quadrature points."""
+    return M_HEADER + N_PARAMS + 9 * n + n + n + 3 * n + nq * n + nq + nq + 2 * n + 12 + 4 * n + 4 + 2 * n
+
+
+@njit(inline="always", **_JIT)
+def pack_views(M):
+    """Views into the packed model buffer M: (P, minv, kap, c, damp, phiq, wq, xq, sup,
+    aero, probe_phi, probe_x, dphi_end), the arguments of advance() and outputs().
+
+    One buffer instead of thirteen arrays makes a call from Python cheap (numba checks
+    the type of every argument at each call: about 50 ns per array).
+    """
+    n = int(M[M_N])
+    nq = int(M[M_NQ])
+    o = M_HEADER
+    P = M[o:o + N_PARAMS]
+    o += N_PARAMS
+    minv = M[o:o + 9 * n].reshape((n, 3, 3))
+    o += 9 * n
+    kap = M[o:o + n]
+    o += n
+    c = M[o:o + n]
+    o += n
+    damp = M[o:o + 3 * n].reshape((3, n))
+    o += 3 * n
+    phiq = M[o:o + nq * n].reshape((nq, n))
+    o += nq * n
+    wq = M[o:o + nq]
+    o += nq
+    xq = M[o:o + nq]
+    o += nq
+    sup = M[o:o + 2 * n].reshape((2, n))
+    o += 2 * n
+    aero = M[o:o + 12].reshape((3, 4))
+    o += 12
+    probe_phi = M[o:o + 4 * n].reshape((4, n))
+    o += 4 * n
+    probe_x = M[o:o + 4]
+    o += 4
+    dphi_end = M[o:o + 2 * n].reshape((2, n))
+    return P, minv, kap, c, damp, phiq, wq, xq, sup, aero, probe_phi, probe_x, dphi_end
+
+
+@njit(**_JIT)
+def step(s, u, h, n_sub, M, backup, out):
+    """One communication step of a co-simulation master, in one compiled call.
+
+    Checks the inputs u (all finite, U >= 0; else STATUS_BAD_INPUT and nothing changes),
+    copies s into backup (same size), advances s in place by n_sub RK4 steps of h [s]
+    (exactly as advance()), and then either fills out (as outputs()) and returns
+    STATUS_OK, or, when a sub-step fails, restores s and returns the failure's STATUS_*
+    code. ``M`` is the packed model buffer (pack_views).
+    """
+    for i in range(u.shape[0]):
+        if not math.isfinite(u[i]):
+            return STATUS_BAD_INPUT
+    if not u[IN_U] >= 0.0:
+        return STATUS_BAD_INPUT
+    P, minv, kap, c, damp, phiq, wq, xq, sup, aero, probe_phi, probe_x, dphi_end = pack_views(M)
+    ns = s.shape[0]
+    for i in range(ns):
+        backup[i] = s[i]
+    status = advance(s, u, h, n_sub, P, minv, kap, c, damp, phiq, wq, xq, sup, aero)
+    if status != STATUS_OK:
+        for i in range(ns):
+            s[i] = backup[i]
+        return status
+    outputs(s, u, P, kap, c, probe_phi, probe_x, dphi_end, out)
+    return STATUS_OK

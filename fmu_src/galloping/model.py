@@ -31,7 +31,8 @@ INPUT_NAMES = ("U", "uA", "vA", "wA", "uB", "vB", "wB",
                "vA_ddot", "wA_ddot", "vB_ddot", "wB_ddot")
 
 STATUS_TEXT = {0: "ok", 1: "the state is no longer finite",
-               2: "the state left the model's range"}
+               2: "the state left the model's range",
+               3: "an input is not finite, or U < 0"}
 
 
 def coordinate_names(n_modes: int) -> list[str]:
@@ -45,6 +46,11 @@ def output_names(n_modes: int) -> list[str]:
     return (coordinate_names(n_modes)
             + [f"{f}_{p}" for f in ("v", "w", "theta") for p in points]
             + ["tau", "T_A", "T_B", "FA_x", "FA_y", "FA_z", "FB_x", "FB_y", "FB_z", "alpha_l2"])
+
+
+def _python(function):
+    """The plain Python function behind a numba dispatcher (itself without numba)."""
+    return getattr(function, "py_func", function)
 
 
 class ModelDivergedError(RuntimeError):
@@ -128,6 +134,23 @@ class GallopingModel:
         self.n_states = 6 * N
         self.coordinate_names = coordinate_names(N)
         self.output_names = output_names(N)
+        # one packed buffer holds every array the kernel reads (a compiled call with few
+        # arguments is cheap from Python); the attributes become views into it
+        # (the layout functions run as plain Python here: nothing to compile or load)
+        nq = self.wq.shape[0]
+        packed = np.zeros(_python(K.packed_size)(N, nq))
+        packed[K.M_N], packed[K.M_NQ] = N, nq
+        views = _python(K.pack_views)(packed)
+        arrays = (self.P, self.minv, self.kappa, self.c, self.damping, self.phiq, self.wq,
+                  self.xq, self.support_integrals, self.aero, self.probe_phi, self.probe_x,
+                  self.dphi_end)
+        for view, array in zip(views, arrays):
+            view[...] = array
+        (self.P, self.minv, self.kappa, self.c, self.damping, self.phiq, self.wq, self.xq,
+         self.support_integrals, self.aero, self.probe_phi, self.probe_x, self.dphi_end) = views
+        self.packed = packed
+        self._backup = np.empty(self.n_states)   # step_for_master: the state before the step
+        self._master_dt, self._master_substeps = None, None   # step_for_master's cache
         self._rhs_args = (self.P, self.minv, self.kappa, self.c, self.damping, self.phiq,
                           self.wq, self.xq, self.support_integrals, self.aero)
         self._out_args = (self.P, self.kappa, self.c, self.probe_phi, self.probe_x,
@@ -175,6 +198,30 @@ class GallopingModel:
             return 0
         n, h = self.substeps(dt)
         return int(self.kernel.advance(state, inputs, h, n, *self._rhs_args))
+
+    def step_for_master(self, state: np.ndarray, inputs: np.ndarray, dt: float,
+                        out: np.ndarray) -> int:
+        """One co-simulation step in one compiled call (the FMU's ``do_step``); dt > 0.
+
+        Returns 3 and changes nothing when an input is not finite or U < 0. Otherwise
+        advances ``state`` in place exactly as :meth:`advance` and returns its status:
+        0 with ``out`` filled as by :meth:`outputs`, or 1 or 2 with ``state`` restored
+        to its value before the step.
+        """
+        if dt != self._master_dt:   # masters mostly repeat one step size
+            self._master_substeps = self.substeps(dt)
+            self._master_dt = dt
+        n, h = self._master_substeps
+        return self.kernel.step(state, inputs, h, n, self.packed, self._backup, out)
+
+    def warm_up(self) -> None:
+        """Load the compiled calls from numba's cache (or compile them) now, so that the
+        first step is not slow; changes nothing."""
+        s, u = np.zeros(self.n_states), self.inputs()
+        self.kernel.advance(s, u, 0.0, 0, *self._rhs_args)
+        self.kernel.step(s, u, 0.0, 0, self.packed, np.empty(self.n_states),
+                         np.empty(len(self.output_names)))
+        self.outputs(s, u)
 
     def step(self, state: np.ndarray, inputs: np.ndarray, dt: float) -> np.ndarray:
         """Pure version of :meth:`advance`: a new state; raises ModelDivergedError."""

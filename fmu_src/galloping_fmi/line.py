@@ -110,6 +110,9 @@ class GallopingLineAdapter(Fmi2Slave):
                                for v in self.variables])
         self._is_parameter = np.array([v.causality == "parameter" for v in self.variables])
         self._is_integer = np.array([v.kind == "Integer" for v in self.variables])
+        self._parameter_flags = self._is_parameter.tolist()   # plain bools: fast in _set
+        self._get_vrs = None      # get_real: the last list of value references ...
+        self._get_index = None    # ... and the index into _flat that answers it
         inputs = self.physics.INPUT_NAMES
         self._inputs = self._flat[self._vr[inputs[0]]:self._vr[inputs[-1]] + 1]
         outs = self.physics.output_names(N)
@@ -128,7 +131,7 @@ class GallopingLineAdapter(Fmi2Slave):
         # instantiation, so that the first doStep is not slow
         self.model = self.physics.GallopingModel(self._parameters())
         self.state = self._initial_state()
-        self.model.advance(self.state.copy(), self._inputs, 0.0)
+        self.model.warm_up()
         self.model.outputs(self.state, self._inputs, self._outputs)
 
     # -- parameters and state ------------------------------------------------------------
@@ -180,39 +183,54 @@ class GallopingLineAdapter(Fmi2Slave):
         return False
 
     def do_step(self, current_time: float, step_size: float) -> bool:
+        # hot path, one Python frame: a single compiled call checks the inputs, advances,
+        # rolls back on failure and writes the outputs (GallopingModel.step_for_master)
         try:
-            return self._do_step(current_time, step_size)
+            if not step_size > 0.0:
+                return self._reject(f"communication step size = {step_size!r}: must be > 0")
+            status = self.model.step_for_master(self.state, self._inputs, step_size,
+                                                self._outputs)
+            if status:
+                return self._rejected_step(status, step_size)
+            self.time = current_time + step_size
+            return True
         except Exception as err:  # never let an exception become fmi2Fatal mid-run
             return self._reject(f"internal error {type(err).__name__}: {err}")
 
-    def _do_step(self, current_time: float, step_size: float) -> bool:
-        if not step_size > 0.0:
-            return self._reject(f"communication step size = {step_size!r}: must be > 0")
-        u = self._inputs
-        if not (u[0] >= 0.0 and math.isfinite(u.sum())):
+    def _rejected_step(self, status: int, step_size: float) -> bool:
+        """The message for a step that the kernel did not take (the state is unchanged)."""
+        if status == self.model.kernel.STATUS_BAD_INPUT:
+            u = self._inputs
             for name, value in zip(self.physics.INPUT_NAMES, u):
                 if not math.isfinite(value):
                     return self._reject(f"input {name} = {float(value)!r}: must be finite")
             return self._reject(f"input U = {float(u[0])!r}: must be >= 0 m/s (wind toward +z; "
                                 "the ice sits on the windward side)")
-        before = self.state.copy()
-        status = self.model.advance(self.state, u, step_size)
-        if status:
-            self.state = before
-            return self._reject(f"step of {step_size:.6g} s rejected: "
-                                f"{self.physics.model.STATUS_TEXT[status]} "
-                                f"(limits |q_v|, |q_w| <= {self.model.P[self.model.kernel.P_LIMIT_DISP]:.6g} m, "
-                                f"|q_theta| <= {self.physics.model.LIMIT_THETA:.6g} rad); "
-                                "the state is kept at the last good point")
-        self.time = current_time + step_size
-        self.model.outputs(self.state, u, self._outputs)
-        return True
+        return self._reject(f"step of {step_size:.6g} s rejected: "
+                            f"{self.physics.model.STATUS_TEXT[status]} "
+                            f"(limits |q_v|, |q_w| <= {self.model.P[self.model.kernel.P_LIMIT_DISP]:.6g} m, "
+                            f"|q_theta| <= {self.physics.model.LIMIT_THETA:.6g} rad); "
+                            "the state is kept at the last good point")
 
     # -- variable access (arrays, no per-variable getters) --------------------------------
     @_fatal_on_error
     def get_real(self, vrs):
-        flat = self._flat
-        return [float(flat[vr]) for vr in vrs]
+        # masters ask for the same list at every step: answer it with one cached index
+        if not isinstance(vrs, list):
+            vrs = list(vrs)
+        if vrs != self._get_vrs:
+            self._get_index = self._index_of(vrs)
+            self._get_vrs = vrs[:]
+        return self._flat[self._get_index].tolist()
+
+    def _index_of(self, vrs):
+        """A slice (contiguous value references) or an index array into _flat."""
+        vrs = [int(vr) for vr in vrs]
+        if vrs and not 0 <= min(vrs) <= max(vrs) < self._flat.shape[0]:
+            raise IndexError(f"value reference out of range 0..{self._flat.shape[0] - 1}: {vrs}")
+        if vrs and vrs == list(range(vrs[0], vrs[0] + len(vrs))):
+            return slice(vrs[0], vrs[0] + len(vrs))
+        return np.array(vrs, dtype=np.intp)
 
     @_fatal_on_error
     def get_integer(self, vrs):
@@ -227,12 +245,18 @@ class GallopingLineAdapter(Fmi2Slave):
         self._set(vrs, values)
 
     def _set(self, vrs, values):
+        flat = self._flat
+        if not self.initialized:
+            for vr, value in zip(vrs, values):
+                flat[vr] = value
+            return
+        is_parameter = self._parameter_flags
         for vr, value in zip(vrs, values):
-            if self.initialized and self._is_parameter[vr]:
+            if is_parameter[vr]:
                 self.log(f"GallopingLine: parameter {self.variables[vr].name} cannot change "
                          f"after initialisation; {value!r} ignored", status=Fmi2Status.warning)
                 continue
-            self._flat[vr] = value
+            flat[vr] = value
 
     # -- FMU state: everything needed to continue bit-identically --------------------------
     @_fatal_on_error
