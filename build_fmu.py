@@ -25,7 +25,7 @@ if str(FMU_SRC) not in sys.path:
     sys.path.insert(0, str(FMU_SRC))
 
 from galloping import LineParameters, __version__  # noqa: E402
-from galloping_fmi.documentation import line_documentation_html  # noqa: E402
+from galloping_fmi.documentation import line_documentation_html, nomenclature_markdown  # noqa: E402
 from galloping_fmi.line import BUILD_CONFIG  # noqa: E402
 from galloping_fmi.variables import DISPLAY_UNITS, UNITS, line_variables  # noqa: E402
 
@@ -115,7 +115,12 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", default=str(ROOT / "dist"), help="output folder (default dist/)")
     parser.add_argument("--modes", type=int, default=2, help="modes per direction N (default 2)")
+    parser.add_argument("--print-nomenclature", action="store_true",
+                        help="print the README's nomenclature table for these modes and stop")
     args = parser.parse_args(argv)
+    if args.print_nomenclature:
+        print(nomenclature_markdown(line_variables(args.modes, LineParameters(n_modes=args.modes))))
+        return 0
     path = build_galloping_line(args.out, args.modes)
     print(f"built {path}")
     return 0

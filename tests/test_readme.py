@@ -10,13 +10,15 @@ ROOT = Path(__file__).resolve().parent.parent
 
 def test_nomenclature_table_agrees_with_the_xml(line_fmu):
     text = (ROOT / "README.md").read_text()
-    rows = re.findall(r"^\| `([^`]+)` \| (\w+) \| .* \| ([^|]+) \| ([^|]*) \|$", text, re.M)
-    table = {name: (causality, unit.strip(), default.strip()) for name, causality, unit, default in rows}
+    rows = re.findall(r"^\| `([^`]+)` \| (\w+) \| (.*) \| ([^|]+) \| ([^|]*) \|$", text, re.M)
+    table = {name: (causality, meaning, unit.strip(), default.strip())
+             for name, causality, meaning, unit, default in rows}
     md = read_model_description(str(line_fmu))
     assert len(table) == len(md.modelVariables)
     for v in md.modelVariables:
-        causality, unit, default = table[v.name]
+        causality, meaning, unit, default = table[v.name]
         assert causality == v.causality, v.name
+        assert meaning == v.description, v.name
         assert unit == (v.unit or "-"), v.name
         if v.start is not None:
             assert float(default) == float(v.start) or abs(float(default) / float(v.start) - 1) < 1e-5, v.name

@@ -169,7 +169,6 @@ class GallopingLineAdapter(Fmi2Slave):
         if params != self.model.params:
             self.model = self.physics.GallopingModel(params)
         self.state = self._initial_state()
-        self.time = 0.0
         self.initialized = True
         self.model.outputs(self.state, self._inputs, self._outputs)
 

@@ -114,7 +114,7 @@ def line_variables(n_modes: int, params, start_amplitude: float = 0.01) -> list[
     for name, unit, text, lo in par:
         add(Variable(name, "parameter", unit, text, float(getattr(p, name)), minimum=lo))
     add(Variable("R_c", "parameter", "m", "Aerodynamic arm of the torsional rate in the relative "
-                 "wind (default D/2)", float(p.R_c_effective), minimum=0.0))
+                 "wind (default D/2 of the default D: set it together with D)", float(p.R_c_effective), minimum=0.0))
     for d, word in (("v", "in-plane"), ("w", "out-of-plane"), ("theta", "torsional")):
         for k in range(1, _damping_count(N) + 1):
             extra = " (unused: this FMU has 1 mode per direction)" if k > N else ""
