@@ -94,7 +94,8 @@ def _environment(extra_env: dict[str, str] | None) -> dict[str, str]:
 
 
 def run_c_host(host, fmu_path, n_steps: int, step: float, tmp_dir,
-               extra_env: dict[str, str] | None = None) -> subprocess.CompletedProcess:
+               extra_env: dict[str, str] | None = None,
+               value_reference: int = 0) -> subprocess.CompletedProcess:
     """Unzip the FMU and run it in the C host; return the finished process.
 
     Parameters
@@ -111,6 +112,8 @@ def run_c_host(host, fmu_path, n_steps: int, step: float, tmp_dir,
         Folder in which a new sub-folder receives the unzipped FMU.
     extra_env : dict, optional
         Further environment variables (e.g. ``{"GALLOPING_DISABLE_EXIT_GUARD": "1"}``).
+    value_reference : int, optional
+        The Real printed at the end, as ``value_reference_<vr> = <value>``.
 
     Returns
     -------
@@ -123,7 +126,8 @@ def run_c_host(host, fmu_path, n_steps: int, step: float, tmp_dir,
     model_identifier, guid = read_fmu_identity(unzipped)
     env = _environment(extra_env)
     env.update(python_runtime_env())
-    return subprocess.run([str(host), str(unzipped), model_identifier, guid, str(n_steps), repr(float(step))],
+    return subprocess.run([str(host), str(unzipped), model_identifier, guid, str(n_steps), repr(float(step)),
+                           str(int(value_reference))],
                           env=env, capture_output=True, text=True, timeout=TIMEOUT_S)
 
 

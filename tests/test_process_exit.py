@@ -3,8 +3,10 @@
 A crash at exit (pythonfmu 0.7.0, see galloping_fmi/exit_guard.py) is a failed test.
 """
 import pytest
+from fmpy import read_model_description
 
 from exit_helpers import compile_c_host, run_c_host, run_fmpy_process
+from galloping import GallopingModel, LineParameters
 
 
 def _describe(p):
@@ -26,8 +28,16 @@ def test_fresh_fmpy_processes_exit_cleanly(line_fmu):
 
 
 def test_c_host_runs_the_fmu_and_exits_cleanly(line_fmu, c_host):
+    """40 steps of 0.05 s from C: q_v1 equals the package's, and the host exits with 0."""
     host, folder = c_host
+    vr = next(v.valueReference for v in read_model_description(str(line_fmu)).modelVariables
+              if v.name == "q_v1")
+    model = GallopingModel(LineParameters())
+    ref = model.simulate(2.0, 0.05, U=5.0, state0=model.initial_state(
+        {"q_v1": 0.01, "q_v2": 0.01, "q_w1": 0.01, "q_w2": 0.01}))["q_v1"][-1]
     for _ in range(3):
-        p = run_c_host(host, line_fmu, 40, 0.05, folder)
+        p = run_c_host(host, line_fmu, 40, 0.05, folder, value_reference=vr)
         assert p.returncode == 0, _describe(p)
-        assert p.stdout == "value_reference_0 = 5\n", _describe(p)
+        name, value = p.stdout.strip().split(" = ")
+        assert name == f"value_reference_{vr}", _describe(p)
+        assert float(value) == pytest.approx(ref, rel=1e-12), _describe(p)

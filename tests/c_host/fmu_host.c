@@ -5,12 +5,13 @@
  * host around it) runs the FMU and then exits cleanly (return code 0).
  *
  * Usage:
- *   fmu_host <unzipped FMU dir> <modelIdentifier> <guid> <n_steps> <step_size>
+ *   fmu_host <unzipped FMU dir> <modelIdentifier> <guid> <n_steps> <step_size> [value_reference]
  *
  * It dlopens <dir>/binaries/linux64/<modelIdentifier>.so, instantiates one
  * co-simulation slave with resourceLocation file://<dir>/resources, runs n_steps
- * doStep calls of step_size from t = 0, reads the Real with value reference 0,
- * prints "value_reference_0 = <value>", then terminates, frees, dlcloses and returns 0.
+ * doStep calls of step_size from t = 0, reads the Real with the given value reference
+ * (default 0), prints "value_reference_<vr> = <value>", then terminates, frees,
+ * dlcloses and returns 0.
  * Any fmi2 status other than fmi2OK or fmi2Warning prints a message and returns 2;
  * bad arguments return 1, a library that cannot be loaded or lacks a function returns 3.
  *
@@ -154,8 +155,8 @@ int main(int argc, char **argv)
     fmi2GetRealTYPE get_real;
     fmi2FreeInstanceTYPE free_instance;
 
-    if (argc != 6) {
-        fprintf(stderr, "usage: %s <unzipped FMU dir> <modelIdentifier> <guid> <n_steps> <step_size>\n",
+    if (argc != 6 && argc != 7) {
+        fprintf(stderr, "usage: %s <unzipped FMU dir> <modelIdentifier> <guid> <n_steps> <step_size> [value_reference]\n",
                 argv[0]);
         return 1;
     }
@@ -166,6 +167,11 @@ int main(int argc, char **argv)
     if (errno || *end || n_steps < 0) { fprintf(stderr, "fmu_host: bad n_steps '%s'\n", argv[4]); return 1; }
     h = strtod(argv[5], &end);
     if (*end || !(h > 0.0)) { fprintf(stderr, "fmu_host: bad step_size '%s'\n", argv[5]); return 1; }
+    if (argc == 7) {
+        long vr = strtol(argv[6], &end, 10);
+        if (errno || *end || vr < 0) { fprintf(stderr, "fmu_host: bad value_reference '%s'\n", argv[6]); return 1; }
+        vr0 = (fmi2ValueReference)vr;
+    }
 
     abs_dir = realpath(argv[1], NULL);
     if (abs_dir == NULL) { fprintf(stderr, "fmu_host: no such directory '%s'\n", argv[1]); return 1; }
@@ -211,7 +217,7 @@ int main(int argc, char **argv)
         t = (double)(k + 1) * h;
     }
     if (check("fmi2GetReal", get_real(c, &vr0, 1, &value))) return 2;
-    printf("value_reference_0 = %.17g\n", value);
+    printf("value_reference_%u = %.17g\n", (unsigned)vr0, value);
     fflush(stdout);
 
     if (check("fmi2Terminate", terminate(c))) rc = 2;
