@@ -39,12 +39,6 @@ def ensure_fmu(modes: int = 2, out_dir: Path | str = DIST) -> Path:
     return path
 
 
-def constant_inputs(stop_time: float, **values: float) -> np.ndarray:
-    """fmpy input table holding each named input constant from 0 to stop_time."""
-    dtype = [("time", np.float64)] + [(n, np.float64) for n in values]
-    return np.array([(0.0, *values.values()), (stop_time, *values.values())], dtype=dtype)
-
-
 def simulate(fmu: Path | str, stop_time: float = 600.0, step: float = 0.01,
              start_values: Mapping[str, float] | None = None,
              inputs: np.ndarray | None = None, outputs: Sequence[str] | None = None,

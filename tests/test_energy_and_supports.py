@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from galloping import AeroCoefficients, GallopingModel, LineParameters, static_configuration
+from galloping import GallopingModel, LineParameters, static_configuration
 from galloping.linear import static_equilibrium
 
 CONSERVATIVE = LineParameters(e_r=0.0, rho_a=0.0, xi_v=(0.0,), xi_w=(0.0,), xi_theta=(0.0,))

@@ -17,7 +17,7 @@ import numpy as np
 from scipy.optimize import brentq, fsolve
 
 from .model import GallopingModel
-from .parameters import AeroCoefficients, LineParameters
+from .parameters import LineParameters
 
 #: Relative perturbation for the central-difference Jacobian (on unit-scaled states).
 JACOBIAN_STEP = 1e-6
@@ -149,4 +149,4 @@ def den_hartog_onset(params: LineParameters, frequency: float, xi: float) -> flo
 
 
 __all__ = ["Mode", "aeroelastic_eigenvalues", "den_hartog_onset", "jacobian",
-           "natural_frequencies", "onset_speeds", "static_equilibrium", "AeroCoefficients"]
+           "natural_frequencies", "onset_speeds", "static_equilibrium"]

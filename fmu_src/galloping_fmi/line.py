@@ -108,9 +108,7 @@ class GallopingLineAdapter(Fmi2Slave):
         self._vr = {n: i for i, n in enumerate(names)}
         self._flat = np.array([float(v.start) if v.start is not None else 0.0
                                for v in self.variables])
-        self._is_parameter = np.array([v.causality == "parameter" for v in self.variables])
-        self._is_integer = np.array([v.kind == "Integer" for v in self.variables])
-        self._parameter_flags = self._is_parameter.tolist()   # plain bools: fast in _set
+        self._parameter_flags = [v.causality == "parameter" for v in self.variables]
         self._get_vrs = None      # get_real: the last list of value references ...
         self._get_index = None    # ... and the index into _flat that answers it
         inputs = self.physics.INPUT_NAMES
