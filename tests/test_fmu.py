@@ -220,3 +220,22 @@ def test_loads_in_a_fresh_process_with_another_galloping_installed(line_fmu, tmp
     assert out.returncode == 0, out.stderr
     value = json.loads(out.stdout.strip().splitlines()[-1])
     assert value == pytest.approx(_package_reference(5.0, 0.05)["q_v1"][-1], rel=1e-12)
+
+
+def test_support_inputs_reach_the_physics_through_fmi(line_fmu):
+    """uB through an fmpy input table: at the first output tau = EA uB / L_e and the
+    horizontal reactions are H + tau (MODEL.md s.7)."""
+    from galloping import static_configuration
+
+    p = LineParameters()
+    uB = 0.01
+    table = np.array([(0.0, uB), (1.0, uB)], dtype=[("time", float), ("uB", float)])
+    r = simulate_fmu(str(line_fmu), stop_time=1.0, output_interval=0.05, input=table,
+                     start_values={"U": 0.0, "q_v1_start": 0.0, "q_v2_start": 0.0,
+                                   "q_w1_start": 0.0, "q_w2_start": 0.0},
+                     output=["tau", "FA_x", "FB_x", "v_l2"])
+    expected = p.EA * uB / static_configuration(p).effective_length
+    assert r["tau"][0] == pytest.approx(expected, rel=1e-9)
+    assert r["FA_x"][0] == pytest.approx(p.H + expected, rel=1e-12)
+    assert r["FB_x"][0] == pytest.approx(-(p.H + expected), rel=1e-12)
+    assert r["v_l2"][-1] > 0.0     # the stretched span starts to rise
