@@ -114,11 +114,16 @@ def aeroelastic_eigenvalues(model: GallopingModel, U: float) -> list[Mode]:
     return _modes(model, jacobian(model, U))
 
 
+def _growth_rates(modes: list[Mode]) -> dict[str, float]:
+    """Largest growth rate [1/s] per mode label."""
+    rates: dict[str, float] = {}
+    for m in modes:
+        rates[m.label] = max(rates.get(m.label, -np.inf), m.growth_rate)
+    return rates
+
+
 def _growth(model: GallopingModel, U: float, label: str) -> float:
-    modes = [m for m in aeroelastic_eigenvalues(model, U) if m.label == label]
-    if not modes:
-        return float("nan")
-    return max(m.growth_rate for m in modes)
+    return _growth_rates(aeroelastic_eigenvalues(model, U)).get(label, float("nan"))
 
 
 def onset_speeds(model: GallopingModel, U_max: float = 30.0, n_grid: int = 61,
@@ -126,11 +131,9 @@ def onset_speeds(model: GallopingModel, U_max: float = 30.0, n_grid: int = 61,
     """Lowest wind speed [m/s] in [U_min, U_max] at which each labelled mode becomes
     unstable (None if it stays stable), refined by Brent's method to 1e-6 m/s."""
     grid = np.linspace(U_min, U_max, n_grid)
-    labels = [m.label for m in aeroelastic_eigenvalues(model, grid[0])]
-    rates = {lab: [] for lab in labels}
-    for U in grid:
-        for lab in labels:
-            rates[lab].append(_growth(model, U, lab))
+    per_speed = [_growth_rates(aeroelastic_eigenvalues(model, U)) for U in grid]  # one eig each
+    labels = list(per_speed[0])
+    rates = {lab: [r.get(lab, float("nan")) for r in per_speed] for lab in labels}
     onset: dict[str, float | None] = {}
     for lab in labels:
         r = np.asarray(rates[lab])
