@@ -18,8 +18,6 @@ Messages reach the importer's logger when logging is on (fmpy: ``debug_logging=T
 """
 from __future__ import annotations
 
-import ctypes
-import functools
 import json
 import math
 from pathlib import Path
@@ -29,6 +27,7 @@ from pythonfmu import DefaultExperiment, Fmi2Causality, Fmi2Slave, Fmi2Variabili
 from pythonfmu.enums import Fmi2Status
 
 from . import carried
+from .fatal import fatal_on_error
 from .variables import Variable, line_variables
 
 #: Written by build_fmu.py into resources/; absent in development (then N = 2).
@@ -38,35 +37,6 @@ _CAUSALITY = {"input": Fmi2Causality.input, "output": Fmi2Causality.output,
               "parameter": Fmi2Causality.parameter}
 _VARIABILITY = {"input": Fmi2Variability.continuous, "output": Fmi2Variability.continuous,
                 "parameter": Fmi2Variability.fixed}
-
-
-def _keep_alive_through_fatal(slave) -> None:
-    """Counter a third pythonfmu 0.7.0 defect before an exception leaves a slave method.
-
-    On a Python exception its export library calls ``cleanPyObject()``, releasing its
-    references to the instance, the class it instantiated and the log list, without
-    clearing the pointers; ``fmi2FreeInstance`` later releases them again, so freeing an
-    instance after fmi2Fatal crashed the host (measured: segmentation fault in fmpy).
-    One extra reference to each object, per exception, balances the second release.
-    """
-    for obj in (slave, getattr(slave, "entry_class", None), slave.log_queue):
-        if obj is not None:
-            ctypes.pythonapi.Py_IncRef(ctypes.py_object(obj))
-
-
-def _fatal_on_error(method):
-    """Log any exception with status fatal and re-raise it safely (importer: fmi2Fatal)."""
-    @functools.wraps(method)
-    def wrapper(self, *args):
-        try:
-            return method(self, *args)
-        except Exception as err:
-            if not getattr(err, "already_logged", False):
-                self.log(f"GallopingLine: {method.__name__} failed: {type(err).__name__}: {err}",
-                         status=Fmi2Status.fatal)
-            _keep_alive_through_fatal(self)
-            raise
-    return wrapper
 
 
 def _never_called():  # getters/setters are bypassed: get_real/set_real use the arrays
@@ -156,7 +126,7 @@ class GallopingLineAdapter(Fmi2Slave):
         names = self.physics.coordinate_names(self.n_modes)
         return self.model.initial_state({n: self._value(f"{n}_start") for n in names})
 
-    @_fatal_on_error
+    @fatal_on_error
     def exit_initialization_mode(self):
         try:
             params = self._parameters().validate()
@@ -170,7 +140,7 @@ class GallopingLineAdapter(Fmi2Slave):
         self.initialized = True
         self.model.outputs(self.state, self._inputs, self._outputs)
 
-    @_fatal_on_error
+    @fatal_on_error
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
         self.time = float(start_time)
 
@@ -210,7 +180,7 @@ class GallopingLineAdapter(Fmi2Slave):
                             "the state is kept at the last good point")
 
     # -- variable access (arrays, no per-variable getters) --------------------------------
-    @_fatal_on_error
+    @fatal_on_error
     def get_real(self, vrs):
         # masters ask for the same list at every step: answer it with one cached index
         if not isinstance(vrs, list):
@@ -229,15 +199,15 @@ class GallopingLineAdapter(Fmi2Slave):
             return slice(vrs[0], vrs[0] + len(vrs))
         return np.array(vrs, dtype=np.intp)
 
-    @_fatal_on_error
+    @fatal_on_error
     def get_integer(self, vrs):
         return [int(self._flat[vr]) for vr in vrs]
 
-    @_fatal_on_error
+    @fatal_on_error
     def set_real(self, vrs, values):
         self._set(vrs, values)
 
-    @_fatal_on_error
+    @fatal_on_error
     def set_integer(self, vrs, values):
         self._set(vrs, values)
 
@@ -256,12 +226,12 @@ class GallopingLineAdapter(Fmi2Slave):
             flat[vr] = value
 
     # -- FMU state: everything needed to continue bit-identically --------------------------
-    @_fatal_on_error
+    @fatal_on_error
     def _get_fmu_state(self):
         return {"time": self.time, "state": self.state.tolist(), "values": self._flat.tolist(),
                 "initialized": self.initialized}
 
-    @_fatal_on_error
+    @fatal_on_error
     def _set_fmu_state(self, saved):
         self._flat[:] = saved["values"]
         self.time = float(saved["time"])
