@@ -101,12 +101,6 @@ def simulate(p, U: float, t_end: float, dt_out: float, q0: dict | None = None,
     return sol.t, sol.y[:3 * eq.N].T
 
 
-def limit_cycle_amplitude(t, x, keep_from: float) -> float:
-    """Half peak-to-peak of x over t >= keep_from."""
-    sel = np.asarray(t) >= keep_from
-    return 0.5 * float(np.ptp(np.asarray(x)[sel]))
-
-
 def amplitude_and_mean(t, q, keep_from: float):
     """Per column of q (n_t, n): (half peak-to-peak, mean) over t >= keep_from."""
     sel = np.asarray(t) >= keep_from

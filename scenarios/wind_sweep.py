@@ -25,7 +25,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import common  # noqa: E402  (also puts the repository and fmu_src/ on sys.path)
-from galloping import coordinate_names, limit_cycle_amplitude  # noqa: E402
+from galloping import coordinate_names  # noqa: E402
 
 #: the default sweep: 40 speeds, 0.5 to 20 m/s
 DEFAULT_SPEEDS = tuple(float(u) for u in np.round(np.linspace(0.5, 20.0, 40), 12))
@@ -40,10 +40,10 @@ def sweep_case(case: dict, fmu: str, modes: int = 2) -> dict:
     result = common.simulate(fmu, case["stop_time"], case["step"], start_values=start,
                              outputs=names)
     keep = result["time"] >= case["keep_from"]
+    amplitudes = common.amplitude_table(result, case["keep_from"], names)
     out = {}
     for name in names:
-        out[f"{name}_amplitude"] = limit_cycle_amplitude(result["time"], result[name],
-                                                         case["keep_from"])
+        out[f"{name}_amplitude"] = amplitudes[name]
         out[f"{name}_mean"] = float(np.mean(result[name][keep]))
     return out
 

@@ -6,7 +6,7 @@ import pytest
 from fmpy import simulate_fmu
 
 from benchmarks import reference
-from galloping import GallopingModel, LineParameters
+from galloping import GallopingModel, LineParameters, limit_cycle_amplitude
 
 T_END, DT, U = 60.0, 0.05, 5.0
 START = {"q_v1": 0.01, "q_v2": 0.01, "q_w1": 0.01, "q_w2": 0.01}   # the FMU's defaults
@@ -38,7 +38,7 @@ def test_fmu_agrees_with_dop853_to_1e5_of_the_amplitude(line_fmu, tight_referenc
     assert np.allclose(r["time"], t, rtol=0, atol=1e-9)
     q = np.column_stack([r[n] for n in NAMES])
     check = reference.agreement(t, q, q_ref, NAMES, KEEP_FROM)
-    assert reference.limit_cycle_amplitude(t, q_ref[:, 0], KEEP_FROM) > 0.01   # it gallops
+    assert limit_cycle_amplitude(t, q_ref[:, 0], KEEP_FROM) > 0.01   # it gallops
     assert check["worst"] <= 1e-5, check              # amplitude and mean
     assert check["worst_history"] <= 1e-5, check      # and the whole time history
 

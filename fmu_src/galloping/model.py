@@ -141,6 +141,9 @@ class GallopingModel:
         packed = np.zeros(_python(K.packed_size)(N, nq))
         packed[K.M_N], packed[K.M_NQ] = N, nq
         views = _python(K.pack_views)(packed)
+        # packed_size and pack_views describe one layout twice: they must end together
+        if K.M_HEADER + sum(v.size for v in views) != packed.size:
+            raise RuntimeError("kernel.packed_size disagrees with kernel.pack_views")
         arrays = (self.P, self.minv, self.kappa, self.c, self.damping, self.phiq, self.wq,
                   self.xq, self.support_integrals, self.aero, self.probe_phi, self.probe_x,
                   self.dphi_end)
