@@ -128,3 +128,54 @@ def test_speed_lists():
     assert len(wind_sweep.DEFAULT_SPEEDS) == 40
     assert wind_sweep.DEFAULT_SPEEDS[0] == 0.5 and wind_sweep.DEFAULT_SPEEDS[-1] == 20.0
     assert wind_sweep.DEFAULT_SPEEDS[1] == 1.0
+
+
+def counting_worker(case):
+    """Module-level: appends the case's x to the file ``log`` (one line per call), so a test
+    sees which cases actually ran; ``interrupt`` raises KeyboardInterrupt (Ctrl-C)."""
+    with open(case["log"], "a") as fh:
+        fh.write(f"{case['x']!r}\n")
+    if case.get("interrupt"):
+        raise KeyboardInterrupt
+    return {"y": case["x"] ** 2 + 0.1}
+
+
+def _ran(log):
+    return sorted(float(x) for x in Path(log).read_text().split()) if Path(log).exists() else []
+
+
+def test_a_rerun_resumes_from_the_cases_done(tmp_path):
+    out, log = tmp_path / "study.csv", str(tmp_path / "calls.txt")
+    cases = [{"x": float(x), "log": log} for x in (1, 2, 3, 4)]
+    interrupted = [dict(c, interrupt=True) if c["x"] == 3.0 else c for c in cases]
+    with pytest.raises(KeyboardInterrupt):
+        study.run_study(interrupted, counting_worker, out, n_workers=1, progress=False)
+    assert {1.0, 2.0, 3.0} <= set(_ran(log))   # the pool may have started case 4 too
+    done = [float(r["x"]) for r in _read_csv(out)]   # complete rows only, none of case 3
+    assert done in ([1.0, 2.0], [1.0, 2.0, 4.0])
+    assert not list(tmp_path.glob("*.tmp"))     # the temporary file was renamed
+    Path(log).unlink()
+    rows = study.run_study(cases, counting_worker, out, n_workers=2, progress=False)
+    assert _ran(log) == sorted({3.0, 4.0} - set(done))   # only the cases not done
+    assert [r["y"] for r in rows] == [1.1, 4.1, 9.1, 16.1]   # bit-exact through the CSV
+    assert [int(r["case"]) for r in _read_csv(out)] == [0, 1, 2, 3]
+    Path(log).unlink()
+    more = cases + [{"x": 5.0, "log": log}]
+    study.run_study(more, counting_worker, out, n_workers=1, progress=False)
+    assert _ran(log) == [5.0]                   # a new case alone
+    Path(log).unlink()
+    study.run_study(more, counting_worker, out, n_workers=1, progress=False, resume=False)
+    assert _ran(log) == [1.0, 2.0, 3.0, 4.0, 5.0]
+
+
+def test_resume_needs_the_same_fingerprint(tmp_path):
+    """A sweep passes the FMU's GUID: results of another build are run again."""
+    out, log = tmp_path / "study.csv", str(tmp_path / "calls.txt")
+    cases = [{"x": 1.0, "log": log}, {"x": 2.0, "log": log}]
+    study.run_study(cases, counting_worker, out, n_workers=1, progress=False, fingerprint="build-a")
+    assert {r["fingerprint"] for r in _read_csv(out)} == {"build-a"}
+    Path(log).unlink()
+    study.run_study(cases, counting_worker, out, n_workers=1, progress=False, fingerprint="build-a")
+    assert _ran(log) == []
+    study.run_study(cases, counting_worker, out, n_workers=1, progress=False, fingerprint="build-b")
+    assert _ran(log) == [1.0, 2.0]

@@ -10,9 +10,11 @@ scalars. The worker must be a module-level function (or a ``functools.partial`` 
 so that worker processes can import it.
 
 Each finished case becomes one CSV row at once (``case`` index, the case's keys, the
-worker's keys, ``status`` ``ok``/``failed``, ``error``, ``wall_s``), flushed to disk
-before the next one is waited for: a finished case is never lost when another fails or
-the run is interrupted. A case whose worker raises is recorded with ``status = failed``
+worker's keys, ``status`` ``ok``/``failed``, ``error``, ``wall_s``). The CSV is rewritten
+atomically (temporary file, fsync, rename) before the next case is waited for: a finished
+case is never lost when another fails or the run is interrupted, and the file is never
+truncated. A re-run with the same output file resumes: the cases it already holds with
+status ok are kept and only the others run (``resume=False`` runs everything again). A case whose worker raises is recorded with ``status = failed``
 and its error message; the others go on. One progress line per finished case goes to
 stderr (``[i/n] case k {...}: ok in 1.23 s``). The rows come back in case order, and the
 same study gives the same numbers on every executor (only ``wall_s`` differs).
@@ -38,6 +40,7 @@ import time
 import traceback
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
+from functools import partial
 from pathlib import Path
 from typing import Callable, Iterator
 
@@ -62,6 +65,11 @@ def run_case(worker: Callable[[dict], dict], index: int, case: dict) -> dict:
     return record
 
 
+def _with_fingerprint(worker, fingerprint: str, case: dict) -> dict:
+    """worker(case) with the study's fingerprint added to its result."""
+    return {**worker(case), "fingerprint": fingerprint}
+
+
 # -- executors: generators of finished records, in completion order -----------------------
 def start_method() -> str:
     """'fork' where that is safe (POSIX, a parent with one thread): the workers start in
@@ -73,12 +81,12 @@ def start_method() -> str:
     return "spawn"
 
 
-def _local_pool(worker, cases, n_workers) -> Iterator[dict]:
+def _local_pool(worker, items, n_workers) -> Iterator[dict]:
     """ProcessPoolExecutor. A process that dies breaks the whole pool: the cases it took
     down are then run again one by one, each in a pool of its own, so that only a case
     that kills its process again is recorded as failed."""
     context = multiprocessing.get_context(start_method())
-    rounds = [(list(enumerate(cases)), n_workers)]
+    rounds = [(list(items), n_workers)]   # (case index, case) pairs
     while rounds:
         todo, size = rounds.pop(0)
         pool = ProcessPoolExecutor(max_workers=size, mp_context=context)
@@ -107,7 +115,7 @@ def _local_pool(worker, cases, n_workers) -> Iterator[dict]:
         rounds.extend(([item], 1) for item in broken)
 
 
-def _dask(worker, cases, scheduler, local_cluster, n_workers) -> Iterator[dict]:
+def _dask(worker, items, scheduler, local_cluster, n_workers) -> Iterator[dict]:
     try:
         from distributed import Client, LocalCluster, as_completed
     except ImportError as err:  # pragma: no cover - depends on the environment
@@ -123,7 +131,7 @@ def _dask(worker, cases, scheduler, local_cluster, n_workers) -> Iterator[dict]:
             client = stack.enter_context(Client(cluster))
         futures = {client.submit(run_case, worker, i, case, pure=False,
                                  key=f"case-{i}-{os.getpid()}-{time.time_ns()}"): (i, case)
-                   for i, case in enumerate(cases)}
+                   for i, case in items}
         try:
             for future in as_completed(futures):
                 i, case = futures[future]
@@ -138,34 +146,74 @@ def _dask(worker, cases, scheduler, local_cluster, n_workers) -> Iterator[dict]:
 
 # -- CSV written as the records arrive -----------------------------------------------------
 class _IncrementalCsv:
-    """Appends one row per record and flushes it; rewrites the file (atomically) when a
-    record brings a column that the header does not have yet."""
+    """Holds the records so far and rewrites the whole file at each one: a temporary file,
+    flushed to disk, then renamed over the CSV (atomic on POSIX and Windows), so the CSV on
+    disk is always complete: never a half-written row, whenever the run is interrupted."""
 
-    def __init__(self, path: Path):
+    def __init__(self, path: Path, rows=()):
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        self.columns: list[str] = []
-        self.rows: list[dict] = []
-        self.path.write_text("")
+        self.rows: list[dict] = list(rows)
+        self.columns: list[str] = _ordered([k for r in self.rows for k in r])
+        self._write()
 
     def add(self, record: dict) -> None:
         self.rows.append(record)
-        new = [k for k in record if k not in self.columns]
-        if new:
-            self.columns = _ordered(self.columns + new)
-            tmp = self.path.with_suffix(self.path.suffix + ".tmp")
-            with open(tmp, "w", newline="") as fh:
-                w = csv.DictWriter(fh, self.columns, restval="")
+        if any(k not in self.columns for k in record):
+            self.columns = _ordered(self.columns + [k for k in record if k not in self.columns])
+        self._write()
+
+    def _write(self) -> None:
+        tmp = self.path.with_name(self.path.name + ".tmp")
+        with open(tmp, "w", newline="") as fh:
+            w = csv.DictWriter(fh, self.columns, restval="")
+            if self.columns:
                 w.writeheader()
-                w.writerows(self.rows)
-                fh.flush()
-                os.fsync(fh.fileno())
-            os.replace(tmp, self.path)
-        else:
-            with open(self.path, "a", newline="") as fh:
-                csv.DictWriter(fh, self.columns, restval="").writerow(record)
-                fh.flush()
-                os.fsync(fh.fileno())
+            w.writerows(sorted(self.rows, key=lambda r: int(r["case"])))
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, self.path)
+
+
+def _parse(text: str):
+    """A CSV cell back to a number where it is one (floats round-trip: the CSV holds repr)."""
+    try:
+        return float(text)
+    except ValueError:
+        return text
+
+
+def _same(value, text: str) -> bool:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return str(value) == text
+    try:
+        return float(text) == float(value)
+    except ValueError:
+        return False
+
+
+def finished_records(out_csv: Path | str, cases: list[dict], fingerprint: str = "") -> dict:
+    """{case index: record} of the cases that an earlier run of this study finished
+    (status ok) in ``out_csv``: a row is reused only when every key of the case has the
+    same value and its ``fingerprint`` column (e.g. the FMU's GUID) matches."""
+    path = Path(out_csv)
+    if not path.is_file():
+        return {}
+    with open(path, newline="") as fh:
+        old = [row for row in csv.DictReader(fh) if row.get("status") == "ok"
+               and row.get("fingerprint", "") == fingerprint]
+    done = {}
+    for i, case in enumerate(cases):
+        for row in old:
+            if all(k in row and _same(v, row[k]) for k, v in case.items()):
+                record = {k: (v if k in ("status", "error", "fingerprint") else _parse(v))
+                          for k, v in row.items()}
+                record.update(case)
+                record["case"] = i
+                done[i] = record
+                old.remove(row)
+                break
+    return done
 
 
 def _ordered(columns: list[str]) -> list[str]:
@@ -181,7 +229,8 @@ def _describe(case: dict, width: int = 60) -> str:
 
 def run_study(cases: list[dict], worker: Callable[[dict], dict], out_csv: Path | str,
               scheduler: str | None = None, local_cluster: bool = False,
-              n_workers: int | None = None, progress: bool = True) -> list[dict]:
+              n_workers: int | None = None, progress: bool = True,
+              resume: bool = True, fingerprint: str = "") -> list[dict]:
     """Run ``worker`` on every case in parallel; write and return one record per case.
 
     Executor: a local process pool (default; ``n_workers`` processes, default one per
@@ -189,6 +238,12 @@ def run_study(cases: list[dict], worker: Callable[[dict], dict], out_csv: Path |
     LocalCluster of ``n_workers`` processes when ``local_cluster`` is true. Records are
     written to ``out_csv`` as the cases finish (see the module docstring) and returned in
     case order: ``{"case": i, **case, **worker(case), "status", "error", "wall_s"}``.
+
+    ``resume`` (default): the cases that a previous run already finished in ``out_csv``
+    (same case values, status ok, same ``fingerprint``, see :func:`finished_records`) are
+    kept and not run again, so a re-run after an interruption goes on where it stopped.
+    ``fingerprint`` names what the results depend on beyond the case (sweep: the FMU's
+    GUID, which changes with every build); it becomes a column when not empty.
     """
     cases = [dict(c) for c in cases]
     if scheduler and local_cluster:
@@ -196,19 +251,25 @@ def run_study(cases: list[dict], worker: Callable[[dict], dict], out_csv: Path |
     n_workers = int(n_workers or os.cpu_count() or 1)
     if n_workers < 1:
         raise ValueError(f"n_workers = {n_workers}: must be >= 1")
-    sink = _IncrementalCsv(Path(out_csv))
-    if not cases:
-        return []
+    by_index = finished_records(out_csv, cases, fingerprint) if resume else {}
+    sink = _IncrementalCsv(Path(out_csv), [by_index[i] for i in sorted(by_index)])
+    todo = [(i, case) for i, case in enumerate(cases) if i not in by_index]
+    if progress and by_index:
+        print(f"study: {len(by_index)} of {len(cases)} cases already done in {out_csv} "
+              "(kept; resume=False runs them again)", file=sys.stderr, flush=True)
+    if not todo:
+        return [by_index[i] for i in sorted(by_index)]
+    if fingerprint:
+        worker = partial(_with_fingerprint, worker, fingerprint)
     if scheduler or local_cluster:
-        records = _dask(worker, cases, scheduler, local_cluster, n_workers)
+        records = _dask(worker, todo, scheduler, local_cluster, n_workers)
         where = f"dask {'scheduler ' + scheduler if scheduler else f'LocalCluster ({n_workers} workers)'}"
     else:
-        records = _local_pool(worker, cases, min(n_workers, len(cases)))
-        where = f"local process pool ({min(n_workers, len(cases))} workers)"
+        records = _local_pool(worker, todo, min(n_workers, len(todo)))
+        where = f"local process pool ({min(n_workers, len(todo))} workers)"
     if progress:
-        print(f"study: {len(cases)} cases on a {where} -> {out_csv}", file=sys.stderr, flush=True)
+        print(f"study: {len(todo)} cases on a {where} -> {out_csv}", file=sys.stderr, flush=True)
     t0 = time.perf_counter()
-    by_index: dict[int, dict] = {}
     with contextlib.closing(records):
         for record in records:
             by_index[record["case"]] = record
@@ -220,6 +281,6 @@ def run_study(cases: list[dict], worker: Callable[[dict], dict], out_csv: Path |
                       file=sys.stderr, flush=True)
     if progress:
         failed = sum(r["status"] != "ok" for r in by_index.values())
-        print(f"study: {len(cases) - failed} ok, {failed} failed, wall {time.perf_counter() - t0:.1f} s",
+        print(f"study: {len(by_index) - failed} ok, {failed} failed, wall {time.perf_counter() - t0:.1f} s",
               file=sys.stderr, flush=True)
     return [by_index[i] for i in sorted(by_index)]

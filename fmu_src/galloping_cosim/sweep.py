@@ -7,6 +7,7 @@ dask). Per speed and per modal coordinate (q_v1..q_thetaN) the CSV holds
 ``<name>_amplitude`` (half peak-to-peak over t >= keep_from, default the last third) and
 ``<name>_mean`` (mean over the same window) [m or rad], with the case's ``U``,
 ``stop_time``, ``step``, ``keep_from`` and start values, written as the speeds finish.
+A re-run with the same output file resumes from the speeds already done by the same FMU.
 The command line is ``scenarios/wind_sweep.py``.
 """
 from __future__ import annotations
@@ -76,8 +77,16 @@ def run(speeds=DEFAULT_SPEEDS, stop_time: float = 600.0, step: float = 0.05,
     cases = make_cases(speeds, stop_time, step, keep_from, **start_values)
     out_csv = results_dir() / "wind_sweep.csv" if out_csv is None else Path(out_csv)
     return run_study(cases, partial(sweep_case, fmu=str(fmu), modes=modes), out_csv,
-                           scheduler=scheduler, local_cluster=local_cluster,
-                           n_workers=n_workers, progress=progress)
+                     scheduler=scheduler, local_cluster=local_cluster, n_workers=n_workers,
+                     progress=progress, fingerprint=fmu_guid(fmu))
+
+
+def fmu_guid(fmu) -> str:
+    """The FMU's GUID: a new one at every build, so a resumed sweep (run_study's
+    ``resume``) reuses only the cases computed by this very FMU."""
+    from fmpy import read_model_description
+
+    return read_model_description(str(fmu)).guid
 
 
 def parse_speeds(text: str) -> list[float]:
@@ -200,7 +209,8 @@ def run_until_settled(speeds, stop_time: float = 600.0, keep_from: float = 400.0
     while todo:
         cases = make_cases(todo, stop, step, stop - window, **start_values)
         rows = run_study(cases, worker, out_dir / f"runs_{stop:g}s.csv", scheduler=scheduler,
-                         local_cluster=local_cluster, n_workers=n_workers, progress=progress)
+                         local_cluster=local_cluster, n_workers=n_workers, progress=progress,
+                         fingerprint=fmu_guid(fmu))
         todo = []
         for row in rows:
             runs = history.setdefault(row["U"], [])
