@@ -9,6 +9,7 @@ compiled kernel, with the state as a plain float vector.
 """
 from __future__ import annotations
 
+import bisect
 import math
 from dataclasses import dataclass
 from typing import Callable, Mapping, Sequence
@@ -23,8 +24,20 @@ from .static import StaticConfiguration, gauss_legendre, static_configuration
 #: torsion coordinate beyond LIMIT_THETA, means the run has left the model's validity.
 LIMIT_DISPLACEMENT_FRACTION = 0.5
 LIMIT_THETA = 20.0 * math.pi
-#: The RK4 step is also capped at this fraction of the shortest linear period / (2 pi).
+#: The RK4 step h is also capped so that h |lambda| <= RK4_OMEGA_H_MAX for every eigenvalue
+#: lambda of the linearisation at rest, uncoupled (omega of each direction) and coupled
+#: (the eccentric mass coupling and the aerodynamic stiffness and damping at the current
+#: wind speed U; docs/MODEL.md s.9). RK4 itself is stable up to h |lambda| of about 2.8.
 RK4_OMEGA_H_MAX = 0.25
+#: Wind speeds [m/s] at which the coupled spectral radius is tabulated (see
+#: GallopingModel.internal_step_at); above the last one it is extrapolated proportionally
+#: to U (aerodynamic stiffness ~ U^2, aerodynamic damping ~ U).
+#: Floor of the RK4 step [s]: below it a step would cost more than 1e5 right-hand sides per
+#: simulated second. Where the eigenvalues ask for less (huge aerodynamic coefficients, e_r
+#: a hair below sqrt(I/m)) the floor is used; RK4 may then diverge, and the step is refused
+#: as diverged instead of hanging the host (``below_step_floor`` says why).
+MIN_INTERNAL_STEP = 1e-5
+STEP_CAP_WIND_SPEEDS = (0.0, 0.5, 1.0, 2.0, 4.0, 8.0, 16.0, 32.0, 64.0, 128.0, 256.0)
 
 INPUT_NAMES = ("U", "uA", "vA", "wA", "uB", "vB", "wB",
                "vA_dot", "wA_dot", "vB_dot", "wB_dot",
@@ -46,6 +59,13 @@ def output_names(n_modes: int) -> list[str]:
     return (coordinate_names(n_modes)
             + [f"{f}_{p}" for f in ("v", "w", "theta") for p in points]
             + ["tau", "T_A", "T_B", "FA_x", "FA_y", "FA_z", "FB_x", "FB_y", "FB_z", "alpha_l2"])
+
+
+def _wind_speed(inputs) -> float:
+    """U [m/s] of an input vector for the step cap (0 when not a finite value >= 0: the
+    kernel then refuses the step anyway)."""
+    U = float(inputs[0])
+    return U if U >= 0.0 and math.isfinite(U) else 0.0
 
 
 def _python(function):
@@ -109,7 +129,7 @@ class GallopingModel:
                        for d in ("v", "w", "theta")])
         self.damping = np.ascontiguousarray(
             2.0 * xi * np.vstack([self.omega_v * mh, self.omega_w * mh, self.omega_theta * Ih]))
-        xg, wg = gauss_legendre(p.n_quad)
+        xg, wg = gauss_legendre(p.quadrature_points)
         self.xq = np.ascontiguousarray(xg * p.l)
         self.wq = np.ascontiguousarray(wg * p.l)
         self.phiq = np.ascontiguousarray(np.sin(np.outer(self.xq, k) * np.pi / p.l))
@@ -130,8 +150,6 @@ class GallopingModel:
         P[K.P_SLOPE_A], P[K.P_SLOPE_B] = st.slope_A, st.slope_B
         P[K.P_LIMIT_DISP], P[K.P_LIMIT_THETA] = LIMIT_DISPLACEMENT_FRACTION * p.l, LIMIT_THETA
         self.P = P
-        omega_max = max(self.omega_v.max(), self.omega_w.max(), self.omega_theta.max())
-        self.internal_step = min(p.max_internal_step, RK4_OMEGA_H_MAX / omega_max)
         self.n_states = 6 * N
         self.coordinate_names = coordinate_names(N)
         self.output_names = output_names(N)
@@ -155,10 +173,16 @@ class GallopingModel:
          self.support_integrals, self.aero, self.probe_phi, self.probe_x) = views
         self.packed = packed
         self._backup = np.empty(self.n_states)   # step_for_master: the state before the step
-        self._master_dt, self._master_substeps = None, None   # step_for_master's cache
+        self._master_dt, self._master_U, self._master_substeps = None, None, None   # step_for_master's cache
         self._rhs_args = (self.P, self.minv, self.kappa, self.c, self.damping, self.phiq,
                           self.wq, self.xq, self.support_integrals, self.aero)
         self._out_args = self._rhs_args + (self.probe_phi, self.probe_x)
+        omega_max = max(self.omega_v.max(), self.omega_w.max(), self.omega_theta.max())
+        self._step_cap_uncoupled = min(p.max_internal_step, RK4_OMEGA_H_MAX / omega_max)
+        self.spectral_radius = self._coupled_spectral_radius(STEP_CAP_WIND_SPEEDS)
+        self._step_cap_speeds = STEP_CAP_WIND_SPEEDS
+        #: largest RK4 step [s] in still air (internal_step_at(0))
+        self.internal_step = self.internal_step_at(0.0)
 
     # -- vectors ----------------------------------------------------------------------
     def initial_state(self, coordinates: Mapping[str, float] | None = None,
@@ -189,9 +213,62 @@ class GallopingModel:
                         ds, work)
         return ds
 
-    def substeps(self, dt: float) -> tuple[int, float]:
-        """(n, h): dt cut into n equal RK4 steps h <= internal_step."""
-        n = max(1, math.ceil(dt / self.internal_step * (1.0 - 1e-12)))
+    def _coupled_spectral_radius(self, speeds) -> np.ndarray:
+        """max |lambda| [1/s] of the Jacobian of rhs at rest (zero state and support
+        motion) for each wind speed in ``speeds`` [m/s]. At rest the Jacobian is exactly
+        J0 + U J1 + U^2 J2 (docs/MODEL.md s.6: the dynamic pressure ~ U^2, the angle of
+        attack ~ velocity/U), so three central-difference Jacobians give it at any U."""
+        n = self.n_states
+        s0 = np.zeros(n)
+        delta = 1e-6
+
+        def jac(U):
+            u = self.inputs(U)
+            J = np.empty((n, n))
+            for i in range(n):
+                sp, sm = s0.copy(), s0.copy()
+                sp[i], sm[i] = delta, -delta
+                J[:, i] = (self.rhs(sp, u) - self.rhs(sm, u)) / (2.0 * delta)
+            return J
+        Ja, Jb, Jc = jac(0.0), jac(1.0), jac(2.0)
+        J2 = 0.5 * (Jc - 2.0 * Jb + Ja)
+        J1 = Jb - Ja - J2
+        radius = np.empty(len(speeds))
+        for i, U in enumerate(speeds):
+            J = Ja + U * J1 + U * U * J2
+            try:
+                radius[i] = np.max(np.abs(np.linalg.eigvals(J))) if np.all(np.isfinite(J)) else np.inf
+            except np.linalg.LinAlgError:   # no convergence: treat as unbounded (the floor)
+                radius[i] = np.inf
+        return radius
+
+    def internal_step_at(self, U: float) -> float:
+        """Largest RK4 step [s] at wind speed U [m/s]: the smallest of max_internal_step,
+        0.25/omega of the fastest uncoupled mode and 0.25/|lambda|max of the coupled
+        linearisation at rest (``spectral_radius``, tabulated at STEP_CAP_WIND_SPEEDS and
+        interpolated linearly in U; beyond the last speed, proportional to U); never below
+        MIN_INTERNAL_STEP."""
+        return max(MIN_INTERNAL_STEP, min(self._step_cap_uncoupled, self._coupled_cap(U)))
+
+    def _coupled_cap(self, U: float) -> float:
+        speeds, radius = self._step_cap_speeds, self.spectral_radius
+        if U >= speeds[-1]:
+            r = radius[-1] * U / speeds[-1]
+        else:
+            i = max(bisect.bisect_right(speeds, U) - 1, 0)
+            f = (U - speeds[i]) / (speeds[i + 1] - speeds[i])
+            r = radius[i] + f * (radius[i + 1] - radius[i])
+        r = float(r)
+        return RK4_OMEGA_H_MAX / r if math.isfinite(r) and r > 0.0 else 0.0
+
+    def below_step_floor(self, U: float) -> bool:
+        """True when the coupled eigenvalues at U [m/s] ask for a step below
+        MIN_INTERNAL_STEP (then used anyway: RK4 may be unstable)."""
+        return self._coupled_cap(U) < MIN_INTERNAL_STEP
+
+    def substeps(self, dt: float, U: float = 0.0) -> tuple[int, float]:
+        """(n, h): dt [s] cut into n equal RK4 steps h <= internal_step_at(U)."""
+        n = max(1, math.ceil(dt / self.internal_step_at(U) * (1.0 - 1e-12)))
         return n, dt / n
 
     def advance(self, state: np.ndarray, inputs: np.ndarray, dt: float) -> int:
@@ -200,7 +277,7 @@ class GallopingModel:
         is left where the failing sub-step put it: keep a copy to roll back."""
         if dt <= 0.0:
             return 0
-        n, h = self.substeps(dt)
+        n, h = self.substeps(dt, _wind_speed(inputs))
         return int(self.kernel.advance(state, inputs, h, n, *self._rhs_args))
 
     def step_for_master(self, state: np.ndarray, inputs: np.ndarray, dt: float,
@@ -212,9 +289,10 @@ class GallopingModel:
         0 with ``out`` filled as by :meth:`outputs`, or 1 or 2 with ``state`` restored
         to its value before the step.
         """
-        if dt != self._master_dt:   # masters mostly repeat one step size
-            self._master_substeps = self.substeps(dt)
-            self._master_dt = dt
+        U = inputs[0]
+        if dt != self._master_dt or U != self._master_U:   # masters mostly repeat them
+            self._master_substeps = self.substeps(dt, _wind_speed(inputs))
+            self._master_dt, self._master_U = dt, U
         n, h = self._master_substeps
         return self.kernel.step(state, inputs, h, n, self.packed, self._backup, out)
 

@@ -8,6 +8,7 @@ the allowed range, e.g. ``D = 0.0: must be > 0 (bare conductor diameter [m])``.
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass, field, fields, replace
 from typing import Tuple
 
@@ -90,7 +91,8 @@ class LineParameters:
     xi_v, xi_w, xi_theta : modal damping ratios per mode [-] (last value repeats)
     aero : aerodynamic coefficient set
     n_modes : sine modes per direction N [-]
-    n_quad : Gauss-Legendre points for the aerodynamic integrals [-]
+    n_quad : Gauss-Legendre points for the aerodynamic integrals [-]; None ->
+        :func:`default_quadrature_points` of n_modes (``quadrature_points``)
     x_probe : position of the probe outputs along the span [m]
     max_internal_step : largest RK4 step [s]; also capped at 0.25/omega_max
     """
@@ -113,7 +115,7 @@ class LineParameters:
     xi_theta: Tuple[float, ...] = TABLE1_XI_THETA
     aero: AeroCoefficients = field(default_factory=AeroCoefficients)
     n_modes: int = 2
-    n_quad: int = 16
+    n_quad: int | None = None
     x_probe: float = 40.0
     max_internal_step: float = 0.005
 
@@ -127,6 +129,18 @@ class LineParameters:
     def R_c_effective(self) -> float:
         """Aerodynamic arm [m]: R_c, or D/2 when R_c is None."""
         return 0.5 * self.D if self.R_c is None else self.R_c
+
+    @property
+    def quadrature_points(self) -> int:
+        """Gauss-Legendre points [-]: n_quad, or default_quadrature_points(n_modes) when
+        n_quad is None."""
+        return default_quadrature_points(self.n_modes) if self.n_quad is None else int(self.n_quad)
+
+    @property
+    def end_slope_squared(self) -> float:
+        """y0_x^2 at the supports [-]: sinh(m g l / (2 H))^2, the largest value along the
+        catenary (docs/MODEL.md s.2 assumes it is << 1)."""
+        return math.sinh(self.m * self.g * self.l / (2.0 * self.H)) ** 2
 
     def damping_ratio(self, direction: str, k: int) -> float:
         """Damping ratio of mode k (1-based) for direction 'v', 'w' or 'theta' [-]."""
@@ -153,7 +167,7 @@ class LineParameters:
                     raise ParameterError(name, values, "needs at least one damping ratio")
                 for k, xi in enumerate(values, start=1):
                     allowed.check(f"{name}{k}", xi)
-            elif (name == "R_c" and self.R_c is None) or name in _DEPENDENT_RANGES:
+            elif (name in _OPTIONAL and getattr(self, name) is None) or name in _DEPENDENT_RANGES:
                 continue
             else:
                 allowed.check(name, getattr(self, name))
@@ -171,7 +185,31 @@ class LineParameters:
         for name, value in zip((f.name for f in fields(AeroCoefficients)),
                                (getattr(self.aero, f.name) for f in fields(AeroCoefficients))):
             require_finite(name, value, "aerodynamic fitting coefficient")
+        self._check_shallow_cable()
         return self
+
+    def _check_shallow_cable(self) -> None:
+        """The shallow-cable model (docs/MODEL.md s.2) assumes y0_x^2 << 1: reject
+        H when the end slope squared exceeds SHALLOW_CABLE_SLOPE2_MAX, warn (ShallowCableWarning)
+        above SHALLOW_CABLE_SLOPE2_WARN; both messages give the measure and the bound on H."""
+        try:
+            slope2 = self.end_slope_squared
+        except OverflowError:
+            slope2 = math.inf
+        if slope2 <= SHALLOW_CABLE_SLOPE2_WARN:
+            return
+        limit = SHALLOW_CABLE_SLOPE2_MAX if slope2 > SHALLOW_CABLE_SLOPE2_MAX else SHALLOW_CABLE_SLOPE2_WARN
+        H_needed = self.m * self.g * self.l / (2.0 * math.asinh(math.sqrt(limit)))
+        text = (f"the catenary's end slope squared y0_x^2 = sinh(m g l/(2H))^2 = {slope2:.3g} "
+                f"with m = {self.m:g} kg/m, g = {self.g:g} m/s^2, l = {self.l:g} m; the shallow-cable "
+                f"model (docs/MODEL.md s.2) needs y0_x^2 << 1")
+        if slope2 > SHALLOW_CABLE_SLOPE2_MAX:
+            raise ParameterError(
+                "H", self.H, f"must be >= {H_needed:.6g} N so that y0_x^2 <= "
+                f"{SHALLOW_CABLE_SLOPE2_MAX:g}: {text}", "horizontal static tension [N]")
+        warnings.warn(ShallowCableWarning(
+            f"H = {self.H!r} N: {text}; above {SHALLOW_CABLE_SLOPE2_WARN:g} (H < {H_needed:.6g} N) "
+            "its sag terms lose accuracy"), stacklevel=3)
 
 
 @dataclass(frozen=True)
@@ -214,6 +252,29 @@ class Range:
 
 
 _DEPENDENT_RANGES = ("e_r", "x_probe")
+_OPTIONAL = ("R_c", "n_quad")   # None: derived from other fields (R_c_effective, quadrature_points)
+
+#: Shallow-cable validity (docs/MODEL.md s.2): the end slope squared y0_x^2 above which
+#: validate() warns (sag/span about 5.6 %) and above which it rejects H (sag/span about 12 %).
+SHALLOW_CABLE_SLOPE2_WARN = 0.05
+SHALLOW_CABLE_SLOPE2_MAX = 0.25
+
+#: Default Gauss-Legendre points: QUADRATURE_POINTS_PER_MODE per mode, at least
+#: QUADRATURE_POINTS_MIN (docs/MODEL.md s.6, convergence table in docs/).
+QUADRATURE_POINTS_MIN = 16
+QUADRATURE_POINTS_PER_MODE = 6
+
+
+def default_quadrature_points(n_modes: int) -> int:
+    """Gauss-Legendre points for N modes: max(16, 6 N). The integrands phi_j F(x) carry
+    harmonics up to about 6N (a cubic coefficient of the angle of attack times the dynamic
+    pressure); measured on limit cycles of N = 1..8 at U = 5..25 m/s, this rule keeps the
+    modal aerodynamic forces within 4e-6 of a 128-point quadrature (docs/MODEL.md s.6)."""
+    return max(QUADRATURE_POINTS_MIN, QUADRATURE_POINTS_PER_MODE * int(n_modes))
+
+
+class ShallowCableWarning(UserWarning):
+    """The static tension is low enough that the shallow-cable model loses accuracy."""
 
 
 def _is_number(value) -> bool:

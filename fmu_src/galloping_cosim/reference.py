@@ -47,7 +47,7 @@ class Equations:
                          [0.0, mh, mh * p.e_r * s0],
                          [mh * p.e_r * c0, mh * p.e_r * s0, Ih]])
         self.minv = np.linalg.inv(mass)            # the same 3x3 block for every mode
-        xq, wq = np.polynomial.legendre.leggauss(int(p.n_quad))
+        xq, wq = np.polynomial.legendre.leggauss(p.quadrature_points)
         xq = 0.5 * l * (xq + 1.0)
         self.phi = np.sin(np.outer(xq, k) * np.pi / l)      # (nq, N)
         self.wphi = (0.5 * l * wq)[:, None] * self.phi      # weights * phi

@@ -241,7 +241,7 @@ def line_values(p, start: Mapping[str, float] | float | None = None) -> dict:
         for i in range(4):
             values[f"r_{c}{i}"] = float(getattr(p.aero, f"r_{c}{i}"))
     values["x_probe"] = float(p.x_probe)
-    values["n_quad"] = int(p.n_quad)
+    values["n_quad"] = p.quadrature_points
     values["max_internal_step"] = float(p.max_internal_step)
     table = {v.name: v for v in variable_table("GallopingLine", N)}
     coords = [n[:-len("_start")] for n in table if n.endswith("_start")]

@@ -137,6 +137,7 @@ class CoreSlave(Fmi2Slave):
         self._strings = {i: str(v.start or "") for i, v in enumerate(self.variables)
                          if v.kind == "String"}
         self._parameter_flags = [v.causality == "parameter" for v in self.variables]
+        self._parameters_set: set[int] = set()   # parameters the importer has set
         self._input_flags = [v.causality == "input" for v in self.variables]
         self._outputs_stale = False   # an input changed since the outputs were computed
         self.inputs = self._block("input")
@@ -210,6 +211,11 @@ class CoreSlave(Fmi2Slave):
         if kind == "Boolean":
             return bool(self._flat[i])
         return float(self._flat[i])
+
+    def was_set(self, name: str) -> bool:
+        """True when the importer set this parameter (a default that follows other
+        parameters, like the line's R_c = D/2, applies only while it is not set)."""
+        return self._vr[name] in self._parameters_set
 
     def parameter_values(self) -> tuple:
         """All parameter values, in table order (what the model is made from)."""
@@ -352,6 +358,8 @@ class CoreSlave(Fmi2Slave):
         _, ints, index, has_parameter, has_input = cached
         if has_input or not self.initialized:
             self._outputs_stale = True
+        if has_parameter and not self.initialized:
+            self._parameters_set.update(vr for vr in ints if self._parameter_flags[vr])
         if kind != "String" and not (self.initialized and has_parameter):
             self._flat[index] = values
             return
@@ -370,7 +378,8 @@ class CoreSlave(Fmi2Slave):
         return {"fmu": self.spec.name, "n_values": len(self.variables), "time": self.time,
                 "values": self._flat.tolist(),
                 "strings": {str(k): v for k, v in self._strings.items()},
-                "initialized": self.initialized, "model": self.model_state()}
+                "initialized": self.initialized, "parameters_set": sorted(self._parameters_set),
+                "model": self.model_state()}
 
     @fatal_on_error
     def _set_fmu_state(self, saved):
@@ -384,6 +393,7 @@ class CoreSlave(Fmi2Slave):
         self._strings = {int(k): v for k, v in saved["strings"].items()}
         self.time = float(saved["time"])
         self.initialized = bool(saved["initialized"])
+        self._parameters_set = {int(vr) for vr in saved.get("parameters_set", ())}
         if self.initialized:
             if self.parameter_values() != self._model_parameters:
                 self._make_model()

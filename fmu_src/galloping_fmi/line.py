@@ -8,8 +8,11 @@ state and the status mapping are the core's (``core.py``).
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
+
+from pythonfmu.enums import Fmi2Status
 
 from .core import CoreSlave, FmuSpec
 from .variables import Variable, check_order
@@ -83,7 +86,7 @@ def line_variables(physics, config: dict, start_amplitude: float = 0.01) -> list
         add(Variable(name, "parameter", unit, text, float(getattr(p, name)), minimum=low(name),
                      maximum=ranges[name].maximum))
     add(Variable("R_c", "parameter", "m", "Aerodynamic arm of the torsional rate in the relative "
-                 "wind (default D/2 of the default D: set it together with D)", float(p.R_c_effective), minimum=low("R_c")))
+                 "wind (default D/2: follows D unless R_c itself is set)", float(p.R_c_effective), minimum=low("R_c")))
     for d, word in (("v", "in-plane"), ("w", "out-of-plane"), ("theta", "torsional")):
         for k in range(1, max(2, N) + 1):
             extra = " (unused: this FMU has 1 mode per direction)" if k > N else ""
@@ -99,9 +102,12 @@ def line_variables(physics, config: dict, start_amplitude: float = 0.01) -> list
     add(Variable("x_probe", "parameter", "m", "Position of the probe outputs along the span (0..l)",
                  float(p.x_probe), minimum=low("x_probe")))
     add(Variable("n_quad", "parameter", None, "Gauss-Legendre points of the aerodynamic integrals "
-                 f"(>= {low('n_quad')})", int(p.n_quad), kind="Integer", minimum=low("n_quad")))
+                 f"(>= {low('n_quad')}; default max(16, 6 N) = {p.quadrature_points} for N = {N})",
+                 p.quadrature_points, kind="Integer", minimum=low("n_quad")))
     add(Variable("max_internal_step", "parameter", "s", "Largest internal RK4 step (also capped at "
-                 "0.25/omega_max); each communication step is cut into equal sub-steps",
+                 "0.25/lambda_max, the largest eigenvalue magnitude of the coupled linearisation at the "
+                 "current wind speed); "
+                 "each communication step is cut into equal sub-steps",
                  float(p.max_internal_step), minimum=low("max_internal_step")))
     for d, unit in (("v", "m"), ("w", "m"), ("theta", "rad")):
         for k in range(1, N + 1):
@@ -132,8 +138,11 @@ class GallopingLineAdapter(CoreSlave):
                                                 for c in "yzM" for i in range(4)})
         scalars = ("H", "l", "m", "E", "A", "GJ", "I", "theta0", "rho_a", "g", "D", "e_r",
                    "R_c", "n_quad", "x_probe", "max_internal_step")
+        values = {name: val(name) for name in scalars}
+        if not self.was_set("R_c"):
+            values["R_c"] = None   # follows D (D/2) unless the importer set it
         return self.physics.LineParameters(
-            **{name: val(name) for name in scalars},
+            **values,
             xi_v=tuple(val(f"xi_v{k}") for k in range(1, nd + 1)),
             xi_w=tuple(val(f"xi_w{k}") for k in range(1, nd + 1)),
             xi_theta=tuple(val(f"xi_theta{k}") for k in range(1, nd + 1)),
@@ -144,9 +153,14 @@ class GallopingLineAdapter(CoreSlave):
         return self.model.initial_state({n: self.value(f"{n}_start") for n in names})
 
     def create_model(self):
-        params = self._parameters().validate()
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", self.physics.parameters.ShallowCableWarning)
+            params = self._parameters().validate()
+        for warning in caught:
+            self.log(f"{self.spec.name}: {warning.message}", status=Fmi2Status.warning)
         model = self.model if params == self.model.params else self.physics.GallopingModel(params)
         self.model = model
+        self._flat[self._vr["R_c"]] = params.R_c_effective   # getReal shows the arm in use
         self.state = self._initial_state()
         return model
 
@@ -177,7 +191,11 @@ class GallopingLineAdapter(CoreSlave):
         return (f"step of {step:.6g} s rejected: {self.physics.model.STATUS_TEXT[status]} "
                 f"(limits |q_v|, |q_w| <= {self.model.P[self.model.kernel.P_LIMIT_DISP]:.6g} m, "
                 f"|q_theta| <= {self.physics.model.LIMIT_THETA:.6g} rad); "
-                "the state is kept at the last good point")
+                "the state is kept at the last good point"
+                + (f"; the coupled eigenvalues at U = {float(self.inputs[0]):g} m/s ask for an "
+                   f"RK4 step below {self.physics.model.MIN_INTERNAL_STEP:g} s, the floor used "
+                   "(aerodynamic coefficients or e_r near sqrt(I/m) too large?)"
+                   if self.model.below_step_floor(float(self.inputs[0])) else ""))
 
 
 EQUATIONS = """Static catenary y0(x) under m g; effective length L_e = int (1 + y0_x^2)^(3/2) dx.
