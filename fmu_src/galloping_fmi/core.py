@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import importlib
 import json
+import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import ModuleType
@@ -46,7 +47,7 @@ from pythonfmu import (Boolean, DefaultExperiment, Fmi2Causality, Fmi2Slave, Fmi
                        Integer, Real, String)
 from pythonfmu.enums import Fmi2Status
 
-from .pythonfmu_workarounds import carried
+from .pythonfmu_workarounds import carried, exit_guard
 from .pythonfmu_workarounds.fatal import fatal_on_error
 from .variables import Variable
 
@@ -101,6 +102,33 @@ def read_build_config(resources) -> dict:
     return {}
 
 
+def state_from_bytes(data: bytes) -> dict:
+    """A serialised FMU state back to its dict; never raises. pythonfmu 0.7.0 calls this
+    on the class, outside any instance, and an exception there left the host with a freed
+    instance (a crash at fmi2FreeInstance): unreadable bytes (truncated, garbage) become a
+    state that ``_set_fmu_state`` refuses with this reason."""
+    try:
+        state = json.loads(bytes(data).decode("utf-8"))
+        if not isinstance(state, dict):
+            raise ValueError(f"a JSON {type(state).__name__}, not an object")
+        return state
+    except Exception as err:
+        return {"fmu": None, "unreadable": f"{type(err).__name__}: {err}"}
+
+
+#: The entry classes made by the slave scripts, by name: pythonfmu executes the script at
+#: every instantiate, and each new class would stay in memory (about 2.6 KB per instance).
+_ENTRY_CLASSES_MODULE = "_galloping_fmi_entry_classes"
+
+
+def reused_entry_class(cls: type) -> type:
+    """The first entry class of this name made in this process (``cls`` the first time)."""
+    store = sys.modules.get(_ENTRY_CLASSES_MODULE)
+    if store is None:
+        store = sys.modules[_ENTRY_CLASSES_MODULE] = ModuleType(_ENTRY_CLASSES_MODULE)
+    return vars(store).setdefault(cls.__name__, cls)
+
+
 def _never_called():  # getters/setters are bypassed: get_*/set_* use the value arrays
     raise RuntimeError("internal: variable accessors are not used")
 
@@ -149,11 +177,16 @@ class CoreSlave(Fmi2Slave):
                 v.name, causality=_CAUSALITY[v.causality], variability=_VARIABILITY[v.causality],
                 description=v.description, getter=_never_called, setter=_never_called))
         self.initialized = False
+        self.terminated = False
         self.time = 0.0
         self.model = None
         self._model_parameters = None
         self.on_instantiate()
         self._outputs_stale = True   # a get before initialisation ends previews them
+        guard = exit_guard.last_message()
+        if any(words in guard for words in ("nothing applied", "NOT held", "not held")):
+            # the importer may crash at its exit (FMI-NOTES); say so where it can be seen
+            self.log(f"{spec.name}: pythonfmu exit guard: {guard}", status=Fmi2Status.warning)
 
     # -- hooks for the FMU modules ---------------------------------------------------------
     def on_instantiate(self) -> None:
@@ -221,16 +254,45 @@ class CoreSlave(Fmi2Slave):
         """All parameter values, in table order (what the model is made from)."""
         return tuple(self.value(v.name) for v in self.variables if v.causality == "parameter")
 
+    # -- messages ------------------------------------------------------------------------------
+    def log(self, msg: str, status=Fmi2Status.ok, category=None, debug=None):
+        """pythonfmu's log with '%' escaped: pythonfmu 0.7.0 hands the text to the
+        importer's logger as its printf format, and a '%' from a value (a file name such
+        as wind_100%.csv) then made the host read arguments that do not exist (a crash)."""
+        super().log(str(msg).replace("%", "%%"), status=status, category=category)
+
     # -- initialisation ----------------------------------------------------------------------
+    def _refuse_call(self, call: str, rule: str):
+        """Log (status error) and raise: a call outside the order FMI 2.0 allows."""
+        error = RuntimeError(f"{self.spec.name}: {call} {rule}; ignored (FMI 2.0 call order)")
+        self.log(str(error), status=Fmi2Status.error)
+        error.already_logged = True
+        raise error
+
     @fatal_on_error
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        if self.initialized:
+            self._refuse_call("fmi2SetupExperiment", "after initialisation: only before "
+                              "fmi2EnterInitializationMode (or after fmi2Reset)")
         self.time = float(start_time)
 
     @fatal_on_error
+    def enter_initialization_mode(self):
+        if self.initialized:
+            self._refuse_call("fmi2EnterInitializationMode", "after initialisation")
+
+    @fatal_on_error
     def exit_initialization_mode(self):
+        if self.initialized:
+            self._refuse_call("fmi2ExitInitializationMode", "a second time: the FMU is "
+                              "already initialised")
         self._make_model()
         self.initialized = True
         self.update_outputs()
+
+    @fatal_on_error
+    def terminate(self):
+        self.terminated = True
 
     def _preview_outputs(self):
         """Outputs for the values set so far, read before initialisation ends (libcosim
@@ -265,6 +327,8 @@ class CoreSlave(Fmi2Slave):
                 return self._reject(f"communication step size = {step_size!r}: must be > 0 s")
             if not self.initialized:
                 return self._reject("doStep before exitInitializationMode: not initialised")
+            if self.terminated:
+                return self._reject("doStep after fmi2Terminate: the simulation was terminated")
             if abs(current_time - self.time) > TIME_TOLERANCE * max(1.0, abs(self.time), step_size):
                 return self._reject(f"currentCommunicationPoint = {current_time!r} s: must be the "
                                     f"current time {self.time!r} s (restore a state to go back)")
@@ -383,6 +447,9 @@ class CoreSlave(Fmi2Slave):
 
     @fatal_on_error
     def _set_fmu_state(self, saved):
+        if isinstance(saved, dict) and "unreadable" in saved:
+            raise ValueError(f"serialised FMU state given to {self.spec.name} cannot be read "
+                             f"({saved['unreadable']}): refused")
         if not isinstance(saved, dict) or saved.get("fmu") != self.spec.name:
             found = saved.get("fmu") if isinstance(saved, dict) else type(saved).__name__
             raise ValueError(f"FMU state of {found!r} given to {self.spec.name}: refused")
