@@ -6,9 +6,10 @@
     python build_fmu.py --ssp              # also dist/LineWithTowers.ssp
     python build_fmu.py --ssp --spans 3    # also dist/LineSection_3spans.ssp
     python build_fmu.py --print-nomenclature [--fmu NAME]
+    eval "$(python build_fmu.py --host-env)"   # a shell for C/C++ importers of the FMUs
 
 A thin command line over ``galloping_cosim.build`` (FMU registry, XML completion) and
-``galloping_cosim.ssp`` (SSP writer).
+``galloping_cosim.ssp`` (SSP writer); ``--host-env`` is ``galloping_cosim.host_env``.
 """
 from __future__ import annotations
 
@@ -17,6 +18,11 @@ import sys
 
 
 def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv == ["--host-env"]:  # before the build's imports: it needs only the standard library
+        from galloping_cosim.host_env import main as print_host_env
+
+        return print_host_env()
     from galloping_cosim import build
 
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -30,7 +36,12 @@ def main(argv=None) -> int:
                         help="with --ssp: LineSection_<N>spans.ssp (N spans, N + 1 towers)")
     parser.add_argument("--print-nomenclature", action="store_true",
                         help="print the README's nomenclature table(s) and stop")
+    parser.add_argument("--host-env", action="store_true",
+                        help="print the 'export NAME=VALUE' lines (LD_PRELOAD, PYTHONHOME, PYTHONPATH) "
+                             "that a C/C++ importer of the FMUs needs with this Python, and stop")
     args = parser.parse_args(argv)
+    if args.host_env:
+        parser.error("--host-env takes no other option")
     if args.spans is not None and not args.ssp:
         parser.error("--spans needs --ssp")
     if args.modes is not None and args.fmu not in (None, "GallopingLine"):

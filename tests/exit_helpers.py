@@ -1,10 +1,18 @@
 """Helpers to run pythonfmu FMUs in fresh processes and check how those processes exit.
 
-Used by ``tests/test_process_exit_demo.py`` and ``benchmarks/exit_crash_check.py``:
+Used by ``tests/test_process_exit*.py``, ``tests/test_c_host.py`` and
+``benchmarks/exit_crash_check.py``:
 
-- :func:`compile_c_host` builds ``tests/c_host/fmu_host.c``, a minimal FMI 2.0 C importer;
-- :func:`run_c_host` runs an FMU in that C host (a process with no Python of its own);
+- :func:`compile_c_host` builds ``tests/c_host/fmu_host.c``, a small FMI 2.0 C importer;
+- :func:`run_c_host` runs an FMU in that C host (a process with no Python of its own), one
+  instance, in the host's legacy form;
+- :func:`run_c_host_fmus` runs several FMUs in one C-host process, two instances each, with
+  inputs, outputs and the FMU-state check; :func:`parse_c_host_output` reads its results;
+- :func:`python_runtime_env` is the host's environment, from
+  ``galloping_cosim.host_env.host_environment`` (what ``build_fmu.py --host-env`` prints);
 - :func:`run_fmpy_process` runs an FMU with fmpy in a fresh Python process;
+  :func:`run_fmpy_fmus_process` several FMUs, two ``FMU2Slave`` instances each, as the
+  C host does (same output lines);
 - :func:`build_exit_demo_fmu` builds a tiny FMU (thin slave script + model class written
   into a temporary folder, ``fmu_src/galloping_fmi`` as a project folder) whose slave
   script calls ``galloping_fmi.pythonfmu_workarounds.exit_guard.protect_process(globals())``.
@@ -16,12 +24,12 @@ SIGSEGV), a shell would report 134 and 139.
 """
 from __future__ import annotations
 
+import json
 import os
+import re
 import shutil
-import site
 import subprocess
 import sys
-import sysconfig
 import tempfile
 import textwrap
 import xml.etree.ElementTree as ET
@@ -60,21 +68,14 @@ def compile_c_host(tmp_dir) -> Path:
 def python_runtime_env() -> dict[str, str]:
     """Variables that let a C process load this interpreter's libpython and packages.
 
-    The pythonfmu binary is not linked against libpython, so a C importer must preload
-    it; ``PYTHONHOME`` selects this interpreter's standard library and ``PYTHONPATH`` its
-    site-packages (numpy, pythonfmu, ...).
+    ``galloping_cosim.host_env.host_environment()``, the same function that
+    ``python build_fmu.py --host-env`` prints: ``LD_PRELOAD`` (the pythonfmu binary is
+    not linked against libpython), ``PYTHONHOME`` (this interpreter's standard library)
+    and ``PYTHONPATH`` (the folders of numpy, scipy and numba).
     """
-    libdir = sysconfig.get_config_var("LIBDIR")
-    soname = sysconfig.get_config_var("INSTSONAME")
-    libpython = Path(libdir or "") / (soname or "")
-    if not (libdir and soname and libpython.is_file()):
-        raise RuntimeError(f"no shared libpython for this interpreter (looked for {libpython})")
-    site_dirs = list(site.getsitepackages())
-    user_site = site.getusersitepackages()
-    if site.ENABLE_USER_SITE and user_site and os.path.isdir(user_site):
-        site_dirs.append(user_site)
-    return {"LD_PRELOAD": str(libpython), "PYTHONHOME": sys.base_prefix,
-            "PYTHONPATH": os.pathsep.join(site_dirs)}
+    from galloping_cosim.host_env import host_environment
+
+    return host_environment()
 
 
 def read_fmu_identity(unzipped_dir) -> tuple[str, str]:
@@ -120,15 +121,88 @@ def run_c_host(host, fmu_path, n_steps: int, step: float, tmp_dir,
     subprocess.CompletedProcess
         With text ``stdout``/``stderr`` and ``returncode``.
     """
-    unzipped = Path(tempfile.mkdtemp(prefix="unzipped_", dir=tmp_dir))
-    with zipfile.ZipFile(fmu_path) as archive:
-        archive.extractall(unzipped)
+    unzipped = unzip_fmu(fmu_path, tmp_dir)
     model_identifier, guid = read_fmu_identity(unzipped)
     env = _environment(extra_env)
     env.update(python_runtime_env())
     return subprocess.run([str(host), str(unzipped), model_identifier, guid, str(n_steps), repr(float(step)),
                            str(int(value_reference))],
                           env=env, capture_output=True, text=True, timeout=TIMEOUT_S)
+
+
+def unzip_fmu(fmu_path, tmp_dir) -> Path:
+    """Extract the FMU into a new sub-folder of tmp_dir; return that folder."""
+    unzipped = Path(tempfile.mkdtemp(prefix=f"{Path(fmu_path).stem}_", dir=tmp_dir))
+    with zipfile.ZipFile(fmu_path) as archive:
+        archive.extractall(unzipped)
+    return unzipped
+
+
+def c_host_arguments(fmus, n_steps: int, step: float, instances: int = 2, state_at: int | None = None,
+                     rerun: int | None = None, log: bool = False, lazy: bool = False) -> list[str]:
+    """The C host's options (after the executable) for the new, multi-FMU form.
+
+    Parameters
+    ----------
+    fmus : iterable of (unzipped folder, sets, gets)
+        ``sets``: ``{name: value or (value of instance 1, value of instance 2, ...)}``,
+        set after ``fmi2SetupExperiment``; ``gets``: names printed at the end.
+    n_steps, step : int, float
+        Communication steps (step k from k*step to (k+1)*step). [s]
+    instances : int
+        Instances of each FMU in the one process.
+    state_at, rerun : int, optional
+        The FMU-state check: after ``state_at`` steps (default n_steps // 2) run ``rerun``
+        steps (default min(10, ...)) ahead, restore and re-run; -1: no check.
+    log, lazy : bool
+        ``loggingOn`` for every instance; ``dlopen`` with RTLD_LAZY.
+    """
+    args = ["--steps", str(int(n_steps)), "--step", repr(float(step)), "--instances", str(int(instances))]
+    if state_at is not None:
+        args += ["--state-at", str(int(state_at))]
+    if rerun is not None:
+        args += ["--rerun", str(int(rerun))]
+    if log:
+        args.append("--log")
+    if lazy:
+        args.append("--lazy")
+    for folder, sets, gets in fmus:
+        args += ["--fmu", str(folder)]
+        for name, value in (sets or {}).items():
+            values = value if isinstance(value, (tuple, list)) else (value,)
+            args += ["--set", f"{name}=" + ",".join(repr(float(v)) for v in values)]
+        if gets:
+            args += ["--get", ",".join(gets)]
+    return args
+
+
+def run_c_host_fmus(host, fmus, n_steps: int, step: float, env: dict[str, str] | None = None,
+                    extra_env: dict[str, str] | None = None, **options) -> subprocess.CompletedProcess:
+    """Run several unzipped FMUs in one C-host process (see :func:`c_host_arguments`).
+
+    ``env``: the whole environment (default: this process's, with
+    :func:`python_runtime_env` and ``extra_env`` on top). Returns the finished process.
+    """
+    if env is None:
+        env = _environment(extra_env)
+        env.update(python_runtime_env())
+    return subprocess.run([str(host), *c_host_arguments(fmus, n_steps, step, **options)],
+                          env=env, capture_output=True, text=True, timeout=TIMEOUT_S)
+
+
+_RESULT = re.compile(r"^(\w+)\.(\w+) = (\S+)$")
+
+
+def parse_c_host_output(stdout: str) -> tuple[dict[tuple[str, str], float], list[str]]:
+    """``({(instance, name): value}, state-check lines)`` from the C host's stdout."""
+    values, state_lines = {}, []
+    for line in stdout.splitlines():
+        match = _RESULT.match(line)
+        if match:
+            values[(match.group(1), match.group(2))] = float(match.group(3))
+        elif "FMUstate" in line:
+            state_lines.append(line)
+    return values, state_lines
 
 
 _FMPY_SCRIPT = textwrap.dedent("""
@@ -168,6 +242,56 @@ def run_fmpy_process(fmu_path, stop_time: float, step: float, repeat: int = 1,
     """
     return subprocess.run([sys.executable, "-c", _FMPY_SCRIPT, str(fmu_path), repr(float(stop_time)),
                            repr(float(step)), str(int(repeat))],
+                          env=_environment(extra_env), capture_output=True, text=True, timeout=TIMEOUT_S)
+
+
+_FMPY_FMUS_SCRIPT = textwrap.dedent("""
+    import json, sys
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+    spec = json.loads(sys.argv[1])
+    runs = []
+    for fmu, sets, gets in spec["fmus"]:
+        md = read_model_description(fmu)
+        vr = {v.name: v.valueReference for v in md.modelVariables}
+        folder = extract(fmu)
+        ident = md.coSimulation.modelIdentifier
+        for i in range(spec["instances"]):
+            s = FMU2Slave(guid=md.guid, unzipDirectory=folder, modelIdentifier=ident,
+                          instanceName=f"{ident}_{i + 1}")
+            s.instantiate()
+            s.setupExperiment(startTime=0.0)
+            for name, values in sets.items():
+                s.setReal([vr[name]], [float(values[min(i, len(values) - 1)])])
+            s.enterInitializationMode()
+            s.exitInitializationMode()
+            runs.append((s, f"{ident}_{i + 1}", [(g, vr[g]) for g in gets]))
+    h = spec["step"]
+    for k in range(spec["n_steps"]):
+        for s, _, _ in runs:
+            s.doStep(currentCommunicationPoint=k * h, communicationStepSize=h)
+    print("time = %.17g" % (spec["n_steps"] * h))
+    for s, name, gets in runs:
+        for g, value in zip([g for g, _ in gets], s.getReal([r for _, r in gets])):
+            print("%s.%s = %.17g" % (name, g, value), flush=True)
+    for s, _, _ in runs:
+        s.terminate()
+        s.freeInstance()
+""")
+
+
+def run_fmpy_fmus_process(fmus, n_steps: int, step: float, instances: int = 2,
+                          extra_env: dict[str, str] | None = None) -> subprocess.CompletedProcess:
+    """Run several FMUs in one fresh fmpy process, ``instances`` FMU2Slave each, in lockstep.
+
+    ``fmus``: (.fmu path, sets, gets) as for :func:`c_host_arguments`; prints the C host's
+    ``<modelIdentifier>_<i>.<name> = <%.17g>`` lines (no state check), so that
+    :func:`parse_c_host_output` reads both.
+    """
+    spec = {"fmus": [[str(f), {k: list(v) if isinstance(v, (tuple, list)) else [v] for k, v in (sets or {}).items()},
+                      list(gets)] for f, sets, gets in fmus],
+            "n_steps": int(n_steps), "step": float(step), "instances": int(instances)}
+    return subprocess.run([sys.executable, "-c", _FMPY_FMUS_SCRIPT, json.dumps(spec)],
                           env=_environment(extra_env), capture_output=True, text=True, timeout=TIMEOUT_S)
 
 

@@ -1,11 +1,12 @@
-"""The GallopingLine FMU in fresh processes and in a C host: clean exits, right results.
+"""The project's FMUs in fresh processes and in a C host: clean exits, right results.
 
 A crash at exit (pythonfmu 0.7.0, see galloping_fmi/pythonfmu_workarounds/exit_guard.py) is a failed test.
 """
 import pytest
 from fmpy import read_model_description
 
-from exit_helpers import compile_c_host, run_c_host, run_fmpy_process
+from exit_helpers import (compile_c_host, parse_c_host_output, run_c_host, run_c_host_fmus, run_fmpy_fmus_process,
+                          run_fmpy_process, unzip_fmu)
 from galloping import GallopingModel, LineParameters
 
 
@@ -41,3 +42,24 @@ def test_c_host_runs_the_fmu_and_exits_cleanly(line_fmu, c_host):
         name, value = p.stdout.strip().split(" = ")
         assert name == f"value_reference_{vr}", _describe(p)
         assert float(value) == pytest.approx(ref, rel=1e-12), _describe(p)
+
+
+def test_every_fmu_twice_in_c_hosts_and_fmpy_processes_exits_cleanly(line_fmu, tower_fmu, wind_fmu, c_host):
+    """All three FMUs, two instances each, in one process: 3 C-host runs (with the state
+    check) and 2 fresh fmpy processes, every one with return code 0 and the same values."""
+    host, folder = c_host
+    spec = [(line_fmu, {"U": (5.0, 8.0)}, ["q_v1", "tau"]), (tower_fmu, {"F1_y": (-1400.0, -1500.0)}, ["v"]),
+            (wind_fmu, {"U_mean": (6.0, 7.0)}, ["U"])]
+    unzipped = [(unzip_fmu(f, folder), sets, gets) for f, sets, gets in spec]
+    results = []
+    for _ in range(3):
+        p = run_c_host_fmus(host, unzipped, 20, 0.05)
+        assert p.returncode == 0, _describe(p)
+        values, state_lines = parse_c_host_output(p.stdout)
+        assert len(state_lines) == 12 and all(s.endswith("bit-identical") for s in state_lines), _describe(p)
+        results.append(values)
+    for _ in range(2):
+        p = run_fmpy_fmus_process(spec, 20, 0.05)
+        assert p.returncode == 0, _describe(p)
+        results.append(parse_c_host_output(p.stdout)[0])
+    assert len(results[0]) == 8 and all(r == results[0] for r in results), results

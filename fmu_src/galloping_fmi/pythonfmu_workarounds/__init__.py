@@ -29,8 +29,32 @@ WRITTEN_FOR = "0.7.0"
 
 @functools.lru_cache(maxsize=1)
 def pythonfmu_version() -> str | None:
-    """Version of the pythonfmu package importable here, or None when it is absent."""
+    """Version of the pythonfmu package importable here, or None when it is absent.
+
+    Read from the package's own ``_version.py`` (found with ``find_spec``, not imported):
+    inside an FMU that is the copy in ``resources/pythonfmu``, built together with the
+    binary, and a C/C++ importer's ``PYTHONPATH`` usually has no pythonfmu metadata (the
+    guard was then off and such hosts crashed at exit). The installed metadata is the
+    fallback.
+    """
     try:
+        import importlib.util
+        import os
+        import re
+
+        try:
+            spec = importlib.util.find_spec("pythonfmu")
+        except (ImportError, ValueError):
+            spec = None
+        if spec is not None and spec.origin:
+            path = os.path.join(os.path.dirname(spec.origin), "_version.py")
+            try:
+                with open(path, encoding="utf-8") as fh:
+                    match = re.search(r"__version__\s*=\s*[\"']([^\"']+)[\"']", fh.read())
+                if match:
+                    return match.group(1)
+            except OSError:
+                pass
         from importlib.metadata import PackageNotFoundError, version
         try:
             return version("pythonfmu")
