@@ -23,6 +23,7 @@ from __future__ import annotations
 import ctypes
 import json
 import math
+import re
 import shutil
 import subprocess
 import sys
@@ -825,6 +826,9 @@ if __name__ != "__main__":
         assert "rejected" in text, text
         assert "left the model's range" in text or "no longer finite" in text, text
         assert "q_v" in text and "last good point" in text, text
+        # what diverged, by name and value: e.g. "q_theta1 = 2858.53 rad (limit |q_theta1| <= ...)"
+        assert re.search(r"after [0-9.e-]+ s of the step: q_(v|w|theta)[0-9]+ = [-0-9.e+]+ (m|rad) "
+                         r"\(limit \|q_", text), text
         # the step where the physics package diverges with the same parameters and step
         base = LineParameters()
         model = GallopingModel(replace(base, aero=replace(base.aero, r_y1=DIVERGING["r_y1"],

@@ -296,6 +296,34 @@ class GallopingModel:
         n, h = self._master_substeps
         return self.kernel.step(state, inputs, h, n, self.packed, self._backup, out)
 
+    def divergence_report(self, state: np.ndarray, inputs: np.ndarray, dt: float) -> str:
+        """What went wrong in a step of dt [s] from ``state`` that :meth:`advance` refused:
+        the step is re-run on a copy, sub-step by sub-step, to the failing one, and the
+        coordinates that are not finite or beyond the limits are named with their values,
+        e.g. ``after 0.005 s of the step: q_v1 = 71.3 m (limit |q_v1| <= 62.94 m)``."""
+        s = np.array(state, dtype=float)
+        n, h = self.substeps(dt, _wind_speed(inputs))
+        N, limit_q = self.n_modes, self.P[self.kernel.P_LIMIT_DISP]
+        for i in range(n):
+            if self.kernel.advance(s, inputs, h, 1, *self._rhs_args):
+                break
+        else:
+            return "the step does not fail when repeated"
+        names = self.coordinate_names + [f"d{c}/dt" for c in self.coordinate_names]
+        found = []
+        for k, (name, value) in enumerate(zip(names, s.tolist())):
+            unit = "rad" if N * 2 <= k % (3 * N) else "m"
+            unit += "/s" if k >= 3 * N else ""
+            if not math.isfinite(value):
+                found.append(f"{name} = {value!r} {unit}")
+            elif k < 2 * N and abs(value) > limit_q:
+                found.append(f"{name} = {value:.6g} m (limit |{name}| <= {limit_q:.6g} m)")
+            elif 2 * N <= k < 3 * N and abs(value) > LIMIT_THETA:
+                found.append(f"{name} = {value:.6g} rad (limit |{name}| <= {LIMIT_THETA:.6g} rad)")
+        if len(found) > 4:
+            found = found[:4] + [f"and {len(found) - 4} more"]
+        return f"after {(i + 1) * h:.6g} s of the step: " + (", ".join(found) or "no coordinate named")
+
     def warm_up(self) -> None:
         """Load the compiled calls from numba's cache (or compile them) now, so that the
         first step is not slow; changes nothing."""

@@ -189,7 +189,8 @@ class GallopingLineAdapter(CoreSlave):
             return (f"input U = {float(self.inputs[0])!r}: must be >= 0 m/s (wind toward +z; "
                     "the ice sits on the windward side)")
         return (f"step of {step:.6g} s rejected: {self.physics.model.STATUS_TEXT[status]} "
-                f"(limits |q_v|, |q_w| <= {self.model.P[self.model.kernel.P_LIMIT_DISP]:.6g} m, "
+                f"({self.model.divergence_report(self.state, self.inputs, step)}; limits "
+                f"|q_v|, |q_w| <= {self.model.P[self.model.kernel.P_LIMIT_DISP]:.6g} m, "
                 f"|q_theta| <= {self.physics.model.LIMIT_THETA:.6g} rad); "
                 "the state is kept at the last good point"
                 + (f"; the coupled eigenvalues at U = {float(self.inputs[0]):g} m/s ask for an "
