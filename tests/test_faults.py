@@ -696,7 +696,7 @@ if __name__ != "__main__":
                                             ("nan_step", "nan")])
     def test_non_positive_step_is_discarded_and_the_state_kept(fmu, case, shown):
         r = _grouped(fmu, case)
-        _assert_refused(r, "status", f"communication step size = {shown}", "must be > 0")
+        _assert_refused(r, "status", f"communication step size = {shown}", "must be in (0, 1e+09] s")
         assert r["status"] == DISCARD
         assert r["outputs_kept"]
         assert r["then"] == [OK]   # the same communication point, a good step

@@ -140,12 +140,12 @@ def test_two_instances_in_one_process_are_independent(line_fmu):
 
 
 @pytest.mark.parametrize("name,value,expected", [
-    ("D", 0.0, "D = 0.0: must be > 0"),
-    ("l", -5.0, "l = -5.0: must be > 0"),
-    ("xi_w2", -0.5, "xi_w2 = -0.5: must be >= 0"),
+    ("D", 0.0, "D = 0.0: must be in (0, 1]"),
+    ("l", -5.0, "l = -5.0: must be in [1, 5000]"),
+    ("xi_w2", -0.5, "xi_w2 = -0.5: must be in [0, 10]"),
     ("x_probe", 500.0, "x_probe = 500.0: must be in [0, l]"),
     ("e_r", 0.05, "e_r = 0.05: must be in [0, "),
-    ("n_quad", 2, "n_quad = 2: must be >= 4"),
+    ("n_quad", 2, "n_quad = 2: must be in [4, 4096]"),
     ("H", float("nan"), "H = nan: must be finite"),
 ])
 def test_bad_parameter_is_rejected_with_its_name_in_the_log(line_fmu, capsys, name, value, expected):

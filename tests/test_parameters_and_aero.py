@@ -8,15 +8,20 @@ from galloping import AeroCoefficients, LineParameters, ParameterError
 from galloping.aero import fit_coefficients, load_coefficient_table
 
 BAD = [
-    ("l", 0.0, "must be > 0"), ("H", -1.0, "must be > 0"), ("m", 0.0, "must be > 0"),
-    ("E", 0.0, "must be > 0"), ("A", -1e-6, "must be > 0"), ("GJ", 0.0, "must be > 0"),
-    ("I", 0.0, "must be > 0"), ("D", 0.0, "must be > 0"), ("g", 0.0, "must be > 0"),
+    ("l", 0.0, "must be in [1, 5000]"), ("H", -1.0, "must be in (0, 1e+07]"),
+    ("m", 0.0, "must be in [0.01, 1000]"), ("E", 0.0, "must be in [1e+06, 1e+13]"),
+    ("A", -1e-6, "must be in [1e-08, 1]"), ("GJ", 0.0, "must be in (0, 1e+09]"),
+    ("I", 0.0, "must be in (0, 100]"), ("D", 0.0, "must be in (0, 1]"), ("g", 0.0, "must be in (0, 100]"),
     ("H", float("nan"), "must be finite"), ("rho_a", float("inf"), "must be finite"),
-    ("rho_a", -1.0, "must be >= 0"), ("e_r", 0.02, "must be in [0, "),
-    ("theta0", 4.0, "must be in [-pi, pi]"), ("n_quad", 3, "must be >= 4"),
-    ("n_modes", 0, "must be >= 1"), ("x_probe", -1.0, "must be in [0, l]"),
-    ("x_probe", 200.0, "must be in [0, l]"), ("max_internal_step", 0.0, "must be > 0"),
-    ("R_c", -0.01, "must be >= 0"), ("r_y1", float("nan"), "must be finite"),
+    ("rho_a", -1.0, "must be in [0, 10]"), ("e_r", 0.02, "must be in [0, "),
+    ("theta0", 4.0, "must be in [-pi, pi]"), ("n_quad", 3, "must be in [4, 4096]"),
+    ("n_modes", 0, "must be in [1, 64]"), ("x_probe", -1.0, "must be in [0, l]"),
+    ("x_probe", 200.0, "must be in [0, l]"), ("max_internal_step", 0.0, "must be in (0, 10]"),
+    ("R_c", -0.01, "must be in [0, 1]"), ("r_y1", float("nan"), "must be finite"),
+    # upper bounds (huge but finite values overflowed the model) and non-numbers
+    ("H", 1e300, "must be in (0, 1e+07]"), ("r_y3", -2e6, "must be in [-1e+06, 1e+06]"),
+    ("n_modes", 2**31 - 1, "must be in [1, 64]"), ("H", "30000", "must be a real number"),
+    ("xi_v", 0.02, "must be a sequence of damping ratios"),
 ]
 
 
@@ -31,7 +36,7 @@ def test_bad_parameter_is_named_with_value_and_range(name, value, rule):
 
 @pytest.mark.parametrize("field", ["xi_v", "xi_w", "xi_theta"])
 def test_negative_damping_names_the_mode(field):
-    with pytest.raises(ParameterError, match=rf"^{field}2 = -0.1: must be >= 0"):
+    with pytest.raises(ParameterError, match=rf"^{field}2 = -0.1: must be in \[0, 10\]"):
         LineParameters().with_changes(**{field: (0.01, -0.1)}).validate()
 
 

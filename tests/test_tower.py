@@ -313,9 +313,9 @@ def test_acceleration_output_is_the_derivative_of_the_velocity():
 
 # -- parameter checks -------------------------------------------------------------------
 @pytest.mark.parametrize("name, value, rule", [
-    ("mass_x", 0.0, "must be > 0"),
-    ("mass_z", -5.0, "must be > 0"),
-    ("f_y", 0.0, "must be > 0"),
+    ("mass_x", 0.0, "must be in [1, 1e+09]"),
+    ("mass_z", -5.0, "must be in [1, 1e+09]"),
+    ("f_y", 0.0, "must be in [0.001, 1000]"),
     ("f_x", float("nan"), "must be finite"),
     ("xi_z", 1.0, "must be in [0, 1)"),
     ("xi_x", -0.01, "must be in [0, 1)"),

@@ -283,21 +283,21 @@ def test_missing_unreadable_and_binary_series_files(tmp_path):
 
 # -- validation -------------------------------------------------------------------------
 BAD_VALUES = [
-    ("U_mean", -1.0, "must be >= 0"), ("U_mean", float("nan"), "must be finite"),
+    ("U_mean", -1.0, "must be in [0, 150]"), ("U_mean", 1e300, "must be in [0, 150]"), ("U_mean", float("nan"), "must be finite"),
     ("U_mean", "fast", "must be a real number"),
     ("gust_start", float("inf"), "must be finite"),
-    ("gust_duration", 0.0, "must be > 0"), ("gust_duration", -3.0, "must be > 0"),
+    ("gust_duration", 0.0, "must be in (0, 1e+09]"), ("gust_duration", -3.0, "must be in (0, 1e+09]"),
     ("gust_amplitude", float("nan"), "must be finite"),
     ("turbulence_intensity", -0.1, "must be in [0, 1]"),
     ("turbulence_intensity", 1.5, "must be in [0, 1]"),
-    ("length_scale", 0.0, "must be > 0"), ("length_scale", None, "must be a real number"),
+    ("length_scale", 0.0, "must be in (0, 100000]"), ("length_scale", None, "must be a real number"),
     ("spectrum", 3, "must be 1 or 2"), ("spectrum", 1.5, "must be an integer"),
     ("spectrum", True, "must be an integer"),
-    ("seed", -1, "must be >= 0"), ("seed", 2.5, "must be an integer"),
+    ("seed", -1, "must be in [0, 2147483647]"), ("seed", 2.5, "must be an integer"),
     ("n_harmonics", 0, "must be in [1, 100000]"),
     ("n_harmonics", 10 ** 6, "must be in [1, 100000]"),
     ("n_harmonics", 20.5, "must be an integer"),
-    ("f_min", 0.0, "must be > 0"), ("f_min", -1.0, "must be > 0"),
+    ("f_min", 0.0, "must be in (0, 1000]"), ("f_min", -1.0, "must be in (0, 1000]"),
     ("f_max", 1.0 / 1200.0, "must be > f_min"), ("f_max", float("inf"), "must be finite"),
     ("series_file", 3, "must be a file path"),
 ]

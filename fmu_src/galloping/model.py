@@ -43,9 +43,15 @@ INPUT_NAMES = ("U", "uA", "vA", "wA", "uB", "vB", "wB",
                "vA_dot", "wA_dot", "vB_dot", "wB_dot",
                "vA_ddot", "wA_ddot", "vB_ddot", "wB_ddot")
 
+#: Most RK4 sub-steps in one call of advance() or step_for_master() (tens of seconds of
+#: CPU at N = 2): a longer step is refused with STATUS_TOO_MANY_SUBSTEPS, not run for hours.
+MAX_SUBSTEPS = 10_000_000
+STATUS_TOO_MANY_SUBSTEPS = 4   # set here, not by the kernel (0..3 are the kernel's)
+
 STATUS_TEXT = {0: "ok", 1: "the state is no longer finite",
                2: "the state left the model's range",
-               3: "an input is not finite, or U < 0"}
+               3: "an input is not finite, or U < 0",
+               STATUS_TOO_MANY_SUBSTEPS: f"the step needs more than {MAX_SUBSTEPS} RK4 sub-steps"}
 
 
 def coordinate_names(n_modes: int) -> list[str]:
@@ -268,16 +274,20 @@ class GallopingModel:
 
     def substeps(self, dt: float, U: float = 0.0) -> tuple[int, float]:
         """(n, h): dt [s] cut into n equal RK4 steps h <= internal_step_at(U)."""
-        n = max(1, math.ceil(dt / self.internal_step_at(U) * (1.0 - 1e-12)))
+        ratio = dt / self.internal_step_at(U) * (1.0 - 1e-12)
+        n = max(1, math.ceil(ratio)) if math.isfinite(ratio) else MAX_SUBSTEPS + 1
         return n, dt / n
 
     def advance(self, state: np.ndarray, inputs: np.ndarray, dt: float) -> int:
         """Advance ``state`` in place by dt [s], inputs held constant; return the kernel
-        status (0 ok, 1 not finite, 2 beyond the divergence limits). On failure the state
-        is left where the failing sub-step put it: keep a copy to roll back."""
+        status (0 ok, 1 not finite, 2 beyond the divergence limits, 4 more than
+        MAX_SUBSTEPS sub-steps: nothing done). On failure the state is left where the
+        failing sub-step put it: keep a copy to roll back."""
         if dt <= 0.0:
             return 0
         n, h = self.substeps(dt, _wind_speed(inputs))
+        if n > MAX_SUBSTEPS:
+            return STATUS_TOO_MANY_SUBSTEPS
         return int(self.kernel.advance(state, inputs, h, n, *self._rhs_args))
 
     def step_for_master(self, state: np.ndarray, inputs: np.ndarray, dt: float,
@@ -294,6 +304,8 @@ class GallopingModel:
             self._master_substeps = self.substeps(dt, _wind_speed(inputs))
             self._master_dt, self._master_U = dt, U
         n, h = self._master_substeps
+        if n > MAX_SUBSTEPS:
+            return STATUS_TOO_MANY_SUBSTEPS
         return self.kernel.step(state, inputs, h, n, self.packed, self._backup, out)
 
     def divergence_report(self, state: np.ndarray, inputs: np.ndarray, dt: float) -> str:

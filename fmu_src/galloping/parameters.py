@@ -3,7 +3,7 @@
 Names follow docs/MODEL.md (and so the FMU's variable names). Every quantity is SI;
 angles are radians. ``validate()`` is the one place where input is checked: it
 raises :class:`ParameterError` whose message names the variable, the value and
-the allowed range, e.g. ``D = 0.0: must be > 0 (bare conductor diameter [m])``.
+the allowed range, e.g. ``D = 0.0: must be in (0, 1] (bare conductor diameter [m])``.
 """
 from __future__ import annotations
 
@@ -163,6 +163,10 @@ class LineParameters:
         for name, allowed in LINE_RANGES.items():
             if name in ("xi_v", "xi_w", "xi_theta"):
                 values = getattr(self, name)
+                if isinstance(values, (str, bytes)) or not hasattr(values, "__len__"):
+                    raise ParameterError(name, values, "must be a sequence of damping ratios "
+                                         "(one per mode, the last repeats), e.g. (0.01,)",
+                                         allowed.meaning)
                 if len(values) == 0:
                     raise ParameterError(name, values, "needs at least one damping ratio")
                 for k, xi in enumerate(values, start=1):
@@ -184,7 +188,7 @@ class LineParameters:
                                  "probe position along the span")
         for name, value in zip((f.name for f in fields(AeroCoefficients)),
                                (getattr(self.aero, f.name) for f in fields(AeroCoefficients))):
-            require_finite(name, value, "aerodynamic fitting coefficient")
+            AERO_RANGE.check(name, value)
         self._check_shallow_cable()
         return self
 
@@ -285,40 +289,52 @@ def _is_number(value) -> bool:
         return False
 
 
+#: Largest N and n_quad: beyond them the model's matrices grow past any useful size
+#: (the paper uses N = 2; the quadrature table of the README ends at N = 8).
+MAX_MODES = 64
+MAX_QUADRATURE_POINTS = 4096
+
 #: Allowed ranges of LineParameters' fields (xi_*: every entry of the tuple). The upper
 #: bounds of e_r (sqrt(I/m)) and x_probe (l) depend on other fields: validate() checks
 #: those two itself.
 LINE_RANGES = {
-    "H": Range(0.0, exclusive_minimum=True, meaning="horizontal static tension [N]"),
-    "l": Range(0.0, exclusive_minimum=True, meaning="span length [m]"),
-    "m": Range(0.0, exclusive_minimum=True, meaning="mass per unit length [kg/m]"),
-    "E": Range(0.0, exclusive_minimum=True, meaning="Young's modulus [N/m^2]"),
-    "A": Range(0.0, exclusive_minimum=True, meaning="conductor cross-section [m^2]"),
-    "GJ": Range(0.0, exclusive_minimum=True, meaning="torsional stiffness [N m^2/rad]"),
-    "I": Range(0.0, exclusive_minimum=True,
+    "H": Range(0.0, 1e7, exclusive_minimum=True, meaning="horizontal static tension [N]"),
+    "l": Range(1.0, 5000.0, meaning="span length [m]"),
+    "m": Range(0.01, 1000.0, meaning="mass per unit length [kg/m]"),
+    "E": Range(1e6, 1e13, meaning="Young's modulus [N/m^2]"),
+    "A": Range(1e-8, 1.0, meaning="conductor cross-section [m^2]"),
+    "GJ": Range(0.0, 1e9, exclusive_minimum=True, meaning="torsional stiffness [N m^2/rad]"),
+    "I": Range(0.0, 100.0, exclusive_minimum=True,
                meaning="mass moment of inertia per unit length [kg m]"),
     "theta0": Range(-math.pi, math.pi, meaning="static ice angle [rad]",
                     words="must be in [-pi, pi] rad"),
-    "rho_a": Range(0.0, meaning="air density [kg/m^3]"),
-    "g": Range(0.0, exclusive_minimum=True, meaning="gravitational acceleration [m/s^2]"),
-    "D": Range(0.0, exclusive_minimum=True, meaning="bare conductor diameter [m]"),
+    "rho_a": Range(0.0, 10.0, meaning="air density [kg/m^3]"),
+    "g": Range(0.0, 100.0, exclusive_minimum=True, meaning="gravitational acceleration [m/s^2]"),
+    "D": Range(0.0, 1.0, exclusive_minimum=True, meaning="bare conductor diameter [m]"),
     "e_r": Range(0.0, meaning="eccentricity of the iced section [m]"),
-    "R_c": Range(0.0, meaning="aerodynamic arm [m]"),
-    "xi_v": Range(0.0, meaning="modal damping ratio [-]"),
-    "xi_w": Range(0.0, meaning="modal damping ratio [-]"),
-    "xi_theta": Range(0.0, meaning="modal damping ratio [-]"),
-    "n_modes": Range(1, integer=True, meaning="sine modes per direction"),
-    "n_quad": Range(4, integer=True, meaning="Gauss-Legendre points"),
+    "R_c": Range(0.0, 1.0, meaning="aerodynamic arm [m]"),
+    "xi_v": Range(0.0, 10.0, meaning="modal damping ratio [-]"),
+    "xi_w": Range(0.0, 10.0, meaning="modal damping ratio [-]"),
+    "xi_theta": Range(0.0, 10.0, meaning="modal damping ratio [-]"),
+    "n_modes": Range(1, MAX_MODES, integer=True, meaning="sine modes per direction"),
+    "n_quad": Range(4, MAX_QUADRATURE_POINTS, integer=True, meaning="Gauss-Legendre points"),
     "x_probe": Range(0.0, meaning="probe position along the span [m]"),
-    "max_internal_step": Range(0.0, exclusive_minimum=True,
+    "max_internal_step": Range(0.0, 10.0, exclusive_minimum=True,
                                meaning="largest internal RK4 step [s]"),
 }
+#: The aerodynamic fitting coefficients r_.. [1/rad^k]: |r| <= this (measured sets are of
+#: order 1 to 100; beyond it the quasi-steady forces are no longer meaningful).
+AERO_COEFFICIENT_MAX = 1e6
+
+
+AERO_RANGE = Range(-AERO_COEFFICIENT_MAX, AERO_COEFFICIENT_MAX,
+                   meaning="aerodynamic fitting coefficient [1/rad^k]")
 
 
 def require_finite(name: str, value, meaning: str = "") -> None:
     """Raise ParameterError(name, value, ...) unless value is a finite real number (a bool
     is not); the one finiteness check of every parameter class of the package."""
-    if isinstance(value, bool):
+    if isinstance(value, (bool, str, bytes, bytearray)):   # float("1") works: not a number
         raise ParameterError(name, value, "must be a real number", meaning)
     try:
         ok = math.isfinite(float(value))

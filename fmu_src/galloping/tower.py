@@ -82,15 +82,15 @@ _FA_DEFAULT, _FB_DEFAULT = (tuple(float(c) for c in F) for F in _span_end_forces
 def _tower_ranges() -> dict:
     ranges = {}
     for a, word in zip(AXES, ("longitudinal", "vertical", "transverse")):
-        ranges[f"mass_{a}"] = Range(0.0, exclusive_minimum=True, meaning=f"{word} modal mass [kg]")
-        ranges[f"f_{a}"] = Range(0.0, exclusive_minimum=True,
-                                 meaning=f"{word} natural frequency [Hz]")
+        ranges[f"mass_{a}"] = Range(1.0, 1e9, meaning=f"{word} modal mass [kg]")
+        ranges[f"f_{a}"] = Range(1e-3, 1e3, meaning=f"{word} natural frequency [Hz]")
         ranges[f"xi_{a}"] = Range(0.0, 1.0, words="must be in [0, 1) (underdamped)",
                                   meaning=f"{word} damping ratio [-]")
     for n in INPUT_NAMES:
-        ranges[f"{n}_static"] = Range(meaning=f"static value of input {n} [N]")
+        ranges[f"{n}_static"] = Range(-1e9, 1e9, meaning=f"static value of input {n} [N]")
     for a in AXES:
-        ranges[f"line_stiffness_{a}"] = Range(0.0, meaning="stiffness of the attached line ends [N/m]")
+        ranges[f"line_stiffness_{a}"] = Range(0.0, 1e12,
+                                              meaning="stiffness of the attached line ends [N/m]")
     return ranges
 
 

@@ -148,19 +148,19 @@ _CHUNK_ELEMENTS = 1 << 15
 #: Allowed ranges of WindParameters' numeric fields: the one source for validate() and the
 #: FMU's min/max (f_max > f_min is checked by validate() itself).
 WIND_RANGES = {
-    "U_mean": Range(0.0, meaning="mean wind speed [m/s]"),
-    "gust_start": Range(meaning="start time of the 1-cosine gust [s]"),
-    "gust_duration": Range(0.0, exclusive_minimum=True, meaning="duration of the 1-cosine gust [s]"),
-    "gust_amplitude": Range(meaning="peak of the 1-cosine gust [m/s], negative for a lull"),
+    "U_mean": Range(0.0, 150.0, meaning="mean wind speed [m/s]"),
+    "gust_start": Range(-1e9, 1e9, meaning="start time of the 1-cosine gust [s]"),
+    "gust_duration": Range(0.0, 1e9, exclusive_minimum=True, meaning="duration of the 1-cosine gust [s]"),
+    "gust_amplitude": Range(-150.0, 150.0, meaning="peak of the 1-cosine gust [m/s], negative for a lull"),
     "turbulence_intensity": Range(0.0, 1.0, meaning="turbulence intensity sigma_u/U_mean [-]"),
-    "length_scale": Range(0.0, exclusive_minimum=True, meaning="integral length scale L_u [m]"),
+    "length_scale": Range(0.0, 1e5, exclusive_minimum=True, meaning="integral length scale L_u [m]"),
     "spectrum": Range(KAIMAL, VON_KARMAN, integer=True, words="must be 1 or 2",
                       meaning="1 = Kaimal, 2 = von Karman"),
-    "seed": Range(0, integer=True, meaning="seed of the random frequencies and phases"),
+    "seed": Range(0, 2**31 - 1, integer=True, words="must be in [0, 2147483647]", meaning="seed of the random frequencies and phases"),
     "n_harmonics": Range(1, MAX_HARMONICS, integer=True,
                          meaning="number of harmonics of the turbulence"),
-    "f_min": Range(0.0, exclusive_minimum=True, meaning="lowest resolved frequency [Hz]"),
-    "f_max": Range(0.0, exclusive_minimum=True, meaning="highest resolved frequency [Hz]"),
+    "f_min": Range(0.0, 1e3, exclusive_minimum=True, meaning="lowest resolved frequency [Hz]"),
+    "f_max": Range(0.0, 1e3, exclusive_minimum=True, meaning="highest resolved frequency [Hz]"),
 }
 
 

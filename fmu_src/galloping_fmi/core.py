@@ -58,6 +58,10 @@ BUILD_CONFIG = "galloping_fmu.json"
 #: the end of the previous one); masters that add up step sizes differ by rounding only.
 TIME_TOLERANCE = 1e-9
 
+#: Largest communication step [s] (about 32 years): beyond it the phases of the models'
+#: oscillators (omega dt) lose every digit, and step sizes like 1e300 s overflow them.
+MAX_STEP_SIZE = 1e9
+
 _CAUSALITY = {"input": Fmi2Causality.input, "output": Fmi2Causality.output,
               "parameter": Fmi2Causality.parameter}
 _VARIABILITY = {"input": Fmi2Variability.continuous, "output": Fmi2Variability.continuous,
@@ -323,8 +327,9 @@ class CoreSlave(Fmi2Slave):
 
     def do_step(self, current_time: float, step_size: float) -> bool:
         try:
-            if not step_size > 0.0:
-                return self._reject(f"communication step size = {step_size!r}: must be > 0 s")
+            if not 0.0 < step_size <= MAX_STEP_SIZE:
+                return self._reject(f"communication step size = {step_size!r}: must be in "
+                                    f"(0, {MAX_STEP_SIZE:g}] s")
             if not self.initialized:
                 return self._reject("doStep before exitInitializationMode: not initialised")
             if self.terminated:

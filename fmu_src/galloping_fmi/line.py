@@ -86,29 +86,35 @@ def line_variables(physics, config: dict, start_amplitude: float = 0.01) -> list
         add(Variable(name, "parameter", unit, text, float(getattr(p, name)), minimum=low(name),
                      maximum=ranges[name].maximum))
     add(Variable("R_c", "parameter", "m", "Aerodynamic arm of the torsional rate in the relative "
-                 "wind (default D/2: follows D unless R_c itself is set)", float(p.R_c_effective), minimum=low("R_c")))
+                 "wind (default D/2: follows D unless R_c itself is set)", float(p.R_c_effective),
+                 minimum=low("R_c"), maximum=ranges["R_c"].maximum))
     for d, word in (("v", "in-plane"), ("w", "out-of-plane"), ("theta", "torsional")):
         for k in range(1, max(2, N) + 1):
             extra = " (unused: this FMU has 1 mode per direction)" if k > N else ""
             add(Variable(f"xi_{d}{k}", "parameter", "1", f"Modal damping ratio of {word} mode {k}{extra}",
-                         p.damping_ratio(d, k), minimum=low(f"xi_{d}")))
+                         p.damping_ratio(d, k), minimum=low(f"xi_{d}"),
+                         maximum=ranges[f"xi_{d}"].maximum))
     units = ("1", "1/rad", "1/rad2", "1/rad3")
     for c, word in (("y", "C_y (in-plane force)"), ("z", "C_z (out-of-plane force)"),
                     ("M", "C_M (moment)")):
         for i in range(4):
             add(Variable(f"r_{c}{i}", "parameter", units[i],
                          f"Coefficient of alpha^{i} in {word}; calibrated default, see documentation",
-                         float(getattr(p.aero, f"r_{c}{i}"))))
+                         float(getattr(p.aero, f"r_{c}{i}")),
+                         minimum=physics.parameters.AERO_RANGE.minimum,
+                         maximum=physics.parameters.AERO_RANGE.maximum))
     add(Variable("x_probe", "parameter", "m", "Position of the probe outputs along the span (0..l)",
                  float(p.x_probe), minimum=low("x_probe")))
     add(Variable("n_quad", "parameter", None, "Gauss-Legendre points of the aerodynamic integrals "
                  f"(>= {low('n_quad')}; default max(16, 6 N) = {p.quadrature_points} for N = {N})",
-                 p.quadrature_points, kind="Integer", minimum=low("n_quad")))
+                 p.quadrature_points, kind="Integer", minimum=low("n_quad"),
+                 maximum=ranges["n_quad"].maximum))
     add(Variable("max_internal_step", "parameter", "s", "Largest internal RK4 step (also capped at "
                  "0.25/lambda_max, the largest eigenvalue magnitude of the coupled linearisation at the "
                  "current wind speed); "
                  "each communication step is cut into equal sub-steps",
-                 float(p.max_internal_step), minimum=low("max_internal_step")))
+                 float(p.max_internal_step), minimum=low("max_internal_step"),
+                 maximum=ranges["max_internal_step"].maximum))
     for d, unit in (("v", "m"), ("w", "m"), ("theta", "rad")):
         for k in range(1, N + 1):
             start = start_amplitude if d in ("v", "w") and k <= 2 else 0.0
@@ -188,6 +194,11 @@ class GallopingLineAdapter(CoreSlave):
                     return f"input {name} = {float(value)!r}: must be finite"
             return (f"input U = {float(self.inputs[0])!r}: must be >= 0 m/s (wind toward +z; "
                     "the ice sits on the windward side)")
+        if status == self.physics.model.STATUS_TOO_MANY_SUBSTEPS:
+            n, h = self.model.substeps(step, max(float(self.inputs[0]), 0.0))
+            return (f"communication step size = {step!r} s: needs {n} RK4 sub-steps of <= "
+                    f"{h:.3g} s, more than {self.physics.model.MAX_SUBSTEPS}; use a step of at "
+                    f"most {self.physics.model.MAX_SUBSTEPS * h:.6g} s")
         return (f"step of {step:.6g} s rejected: {self.physics.model.STATUS_TEXT[status]} "
                 f"({self.model.divergence_report(self.state, self.inputs, step)}; limits "
                 f"|q_v|, |q_w| <= {self.model.P[self.model.kernel.P_LIMIT_DISP]:.6g} m, "

@@ -59,13 +59,14 @@ def tower_variables(physics, config: dict) -> list[Variable]:
                               f"displacement, {word} (-dF/du, summed over the ends): predicts "
                               "the line force within a step for a stable coupling (default: two default "
                               "spans; 0: forces held)", float(getattr(p, f.name)),
-                              minimum=ranges[f.name].minimum))
+                              minimum=ranges[f.name].minimum, maximum=ranges[f.name].maximum))
         else:  # F1_x_static ...
             side, axis = f.name[1], f.name[3]
             V.append(Variable(f.name, "parameter", "N",
                               f"Static value of input F{side}_{axis}: the tower responds to the "
                               "change of the force from it (default: a default span at rest)",
-                              float(getattr(p, f.name))))
+                              float(getattr(p, f.name)), minimum=ranges[f.name].minimum,
+                              maximum=ranges[f.name].maximum))
     check_order(V, T.INPUT_NAMES, T.OUTPUT_NAMES)
     return V
 
@@ -94,7 +95,13 @@ class TowerAdapter(CoreSlave):
                 if not math.isfinite(value):
                     return f"input {name} = {float(value)!r}: must be finite"
             return "the sum of the input forces overflows: inputs must be below 1e300 N"
+        before = self.state.copy()
         self.model.advance(self.state, forces, step)
+        if not math.isfinite(float(self.state.sum())):
+            self.state[:] = before
+            return ("the tower state is no longer finite: the input forces are too large "
+                    f"for the modal masses (largest |input| = {float(abs(forces).max()):.3g} N); "
+                    "the state is kept at the last good point")
         self.update_outputs()
         return None
 

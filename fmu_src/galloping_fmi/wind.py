@@ -8,7 +8,7 @@ time alone: the same parameters give the same wind with any step and after any r
 from __future__ import annotations
 
 import importlib
-
+import math
 import os
 from dataclasses import fields
 from pathlib import Path
@@ -72,7 +72,11 @@ class WindGustAdapter(CoreSlave):
         self.outputs[0] = float(self.model.speed(self.time))
 
     def advance(self, time, step):
-        self.outputs[0] = float(self.model.speed(time + step))
+        speed = float(self.model.speed(time + step))
+        if not math.isfinite(speed):
+            return (f"wind speed at t = {time + step!r} s is not finite ({speed!r}): the time "
+                    "is beyond what the harmonics' phases can resolve")
+        self.outputs[0] = speed
         return None
 
 
