@@ -172,7 +172,7 @@ def test_bad_parameter_is_rejected_with_its_name_in_the_log(line_fmu, capsys, na
 @pytest.mark.parametrize("name,value,expected", [
     ("U", float("nan"), "input U = nan: must be finite"),
     ("vB", float("inf"), "input vB = inf: must be finite"),
-    ("U", -3.0, "input U = -3.0: must be >= 0"),
+    ("U", -3.0, "input U = -3.0: must be in [0, 150] m/s"),
 ])
 def test_bad_input_discards_the_step_and_keeps_the_state(line_fmu, capsys, name, value, expected):
     with Slave(line_fmu, {"U": 5.0}, logging_on=True) as s:

@@ -70,7 +70,14 @@ N_EXTRA_OUTPUTS = 22
 STATUS_OK = 0
 STATUS_NOT_FINITE = 1
 STATUS_LIMIT = 2
-STATUS_BAD_INPUT = 3   # step(): an input is not finite, or U < 0 (nothing was advanced)
+STATUS_BAD_INPUT = 3   # step(): an input is not finite or out of range (nothing was advanced)
+
+# allowed ranges of the inputs (step() refuses others): 0 <= U <= INPUT_U_MAX [m/s];
+# support displacements |.| <= P[P_LIMIT_DISP] (l/2) [m]; velocities |.| <= INPUT_RATE_MAX
+# [m/s]; accelerations |.| <= INPUT_ACCELERATION_MAX [m/s^2]
+INPUT_U_MAX = 150.0
+INPUT_RATE_MAX = 1e3
+INPUT_ACCELERATION_MAX = 1e5
 
 # header of the packed model buffer M (see pack_views / step)
 M_N = 0          # N, modes per direction (stored as a float)
@@ -404,19 +411,36 @@ def pack_views(M):
 
 
 @njit(**_JIT)
+def input_ok(u, limit_displacement):
+    """True when every input is finite and in its range (the INPUT_* limits above)."""
+    for i in range(u.shape[0]):
+        if not math.isfinite(u[i]):
+            return False
+    if not (0.0 <= u[IN_U] <= INPUT_U_MAX):
+        return False
+    for i in range(IN_UA, IN_WB + 1):
+        if abs(u[i]) > limit_displacement:
+            return False
+    for i in range(IN_VA_T, IN_WB_T + 1):
+        if abs(u[i]) > INPUT_RATE_MAX:
+            return False
+    for i in range(IN_VA_TT, IN_WB_TT + 1):
+        if abs(u[i]) > INPUT_ACCELERATION_MAX:
+            return False
+    return True
+
+
+@njit(**_JIT)
 def step(s, u, h, n_sub, M, backup, out):
     """One communication step of a co-simulation master, in one compiled call.
 
-    Checks the inputs u (all finite, U >= 0; else STATUS_BAD_INPUT and nothing changes),
+    Checks the inputs u (input_ok; else STATUS_BAD_INPUT and nothing changes),
     copies s into backup (same size), advances s in place by n_sub RK4 steps of h [s]
     (exactly as advance()), and then either fills out (as outputs()) and returns
     STATUS_OK, or, when a sub-step fails, restores s and returns the failure's STATUS_*
     code. ``M`` is the packed model buffer (pack_views).
     """
-    for i in range(u.shape[0]):
-        if not math.isfinite(u[i]):
-            return STATUS_BAD_INPUT
-    if not u[IN_U] >= 0.0:
+    if not input_ok(u, M[M_HEADER + P_LIMIT_DISP]):
         return STATUS_BAD_INPUT
     P, minv, kap, c, damp, phiq, wq, xq, sup, aero, probe_phi, probe_x = pack_views(M)
     ns = s.shape[0]

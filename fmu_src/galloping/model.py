@@ -50,7 +50,7 @@ STATUS_TOO_MANY_SUBSTEPS = 4   # set here, not by the kernel (0..3 are the kerne
 
 STATUS_TEXT = {0: "ok", 1: "the state is no longer finite",
                2: "the state left the model's range",
-               3: "an input is not finite, or U < 0",
+               3: "an input is not finite or out of its range",
                STATUS_TOO_MANY_SUBSTEPS: f"the step needs more than {MAX_SUBSTEPS} RK4 sub-steps"}
 
 
@@ -258,6 +258,7 @@ class GallopingModel:
 
     def _coupled_cap(self, U: float) -> float:
         speeds, radius = self._step_cap_speeds, self.spectral_radius
+        U = U if U >= 0.0 else 0.0   # NaN or negative: the kernel refuses such a step anyway
         if U >= speeds[-1]:
             r = radius[-1] * U / speeds[-1]
         else:
@@ -287,7 +288,8 @@ class GallopingModel:
             return 0
         n, h = self.substeps(dt, _wind_speed(inputs))
         if n > MAX_SUBSTEPS:
-            return STATUS_TOO_MANY_SUBSTEPS
+            bad = self.input_violation(inputs) is not None
+            return self.kernel.STATUS_BAD_INPUT if bad else STATUS_TOO_MANY_SUBSTEPS
         return int(self.kernel.advance(state, inputs, h, n, *self._rhs_args))
 
     def step_for_master(self, state: np.ndarray, inputs: np.ndarray, dt: float,
@@ -304,9 +306,31 @@ class GallopingModel:
             self._master_substeps = self.substeps(dt, _wind_speed(inputs))
             self._master_dt, self._master_U = dt, U
         n, h = self._master_substeps
-        if n > MAX_SUBSTEPS:
-            return STATUS_TOO_MANY_SUBSTEPS
+        if n > MAX_SUBSTEPS:   # a bad input is the first reason, as in the kernel's step
+            bad = self.input_violation(inputs) is not None
+            return self.kernel.STATUS_BAD_INPUT if bad else STATUS_TOO_MANY_SUBSTEPS
         return self.kernel.step(state, inputs, h, n, self.packed, self._backup, out)
+
+    def input_violation(self, inputs) -> str | None:
+        """None when the inputs are in their ranges (kernel.input_ok), else the first bad
+        one in words: ``input vA = 1e+300 m: must be in [-62.94, 62.94] m (|support
+        displacement| <= l/2)``."""
+        K = self.kernel
+        limit = float(self.P[K.P_LIMIT_DISP])
+        for i, (name, value) in enumerate(zip(INPUT_NAMES, (float(x) for x in inputs))):
+            if i == K.IN_U:
+                bound, rule = (0.0, K.INPUT_U_MAX), "m/s (wind toward +z; the ice on the windward side)"
+            elif i <= K.IN_WB:
+                bound, rule = (-limit, limit), "m (|support displacement| <= l/2)"
+            elif i <= K.IN_WB_T:
+                bound, rule = (-K.INPUT_RATE_MAX, K.INPUT_RATE_MAX), "m/s"
+            else:
+                bound, rule = (-K.INPUT_ACCELERATION_MAX, K.INPUT_ACCELERATION_MAX), "m/s^2"
+            if not math.isfinite(value):
+                return f"input {name} = {value!r}: must be finite"
+            if not bound[0] <= value <= bound[1]:
+                return f"input {name} = {value!r}: must be in [{bound[0]:g}, {bound[1]:g}] {rule}"
+        return None
 
     def divergence_report(self, state: np.ndarray, inputs: np.ndarray, dt: float) -> str:
         """What went wrong in a step of dt [s] from ``state`` that :meth:`advance` refused:

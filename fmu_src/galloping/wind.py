@@ -145,6 +145,10 @@ _TWO_PI = 2.0 * math.pi
 _CHUNK_ELEMENTS = 1 << 15
 
 
+#: Least share of the spectrum's variance that [f_min, f_max] must hold: the harmonics are
+#: scaled by 1/sqrt(share), which must not blow a vanishing band up to the full sigma_u.
+MIN_RESOLVED_FRACTION = 1e-3
+
 #: Allowed ranges of WindParameters' numeric fields: the one source for validate() and the
 #: FMU's min/max (f_max > f_min is checked by validate() itself).
 WIND_RANGES = {
@@ -321,9 +325,17 @@ class WindModel:
         self.band_edges = edges
         self.resolved_variance_fraction = float("nan")
         self._scale2 = 0.0
-        if self._series is None and self.sigma_u > 0.0:
+        # sigma_u^2 underflowing to 0 (I ~ 1e-300): a turbulence below 1e-154 m/s is none
+        if self._series is None and self.sigma_u ** 2 > 0.0:
             raw = self._published(frequencies) * df           # S(f_k) df_k  [m^2/s^2]
             self.resolved_variance_fraction = float(raw.sum() / self.sigma_u ** 2)
+            if not self.resolved_variance_fraction >= MIN_RESOLVED_FRACTION:
+                raise ParameterError(
+                    "f_min", p.f_min, f"the band [f_min, f_max] = [{p.f_min:g}, {p.f_max:g}] Hz "
+                    f"holds {self.resolved_variance_fraction:.3g} of the spectrum's variance at "
+                    f"U_mean = {p.U_mean:g} m/s, L_u = {p.length_scale:g} m (needs >= "
+                    f"{MIN_RESOLVED_FRACTION:g}): move the band to the spectrum's peak near "
+                    "U_mean/L_u", "lowest resolved frequency [Hz]")
             self._scale2 = 1.0 / self.resolved_variance_fraction
             amplitudes = np.sqrt(2.0 * raw * self._scale2)
             self.frequencies, self.phases, self.amplitudes = frequencies, phases, amplitudes

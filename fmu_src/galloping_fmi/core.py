@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import importlib
 import json
+import math
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -278,6 +279,9 @@ class CoreSlave(Fmi2Slave):
         if self.initialized:
             self._refuse_call("fmi2SetupExperiment", "after initialisation: only before "
                               "fmi2EnterInitializationMode (or after fmi2Reset)")
+        if not math.isfinite(float(start_time)):
+            self._refuse_call("fmi2SetupExperiment", f"with startTime = {start_time!r} s: "
+                              "must be finite")
         self.time = float(start_time)
 
     @fatal_on_error

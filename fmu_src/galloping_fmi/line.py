@@ -7,7 +7,6 @@ state and the status mapping are the core's (``core.py``).
 """
 from __future__ import annotations
 
-import math
 import warnings
 
 import numpy as np
@@ -155,7 +154,16 @@ class GallopingLineAdapter(CoreSlave):
             aero=aero, n_modes=N)
 
     def _initial_state(self) -> np.ndarray:
+        """From the q_*_start parameters; ParameterError for a value that is not finite or
+        beyond the model's limits (|q_v|, |q_w| <= l/2, |q_theta| <= 20 pi)."""
         names = self.physics.coordinate_names(self.n_modes)
+        limit_q = self.physics.model.LIMIT_DISPLACEMENT_FRACTION * self.model.params.l
+        for n in names:
+            value = self.value(f"{n}_start")
+            limit = self.physics.model.LIMIT_THETA if n.startswith("q_theta") else limit_q
+            unit = "rad" if n.startswith("q_theta") else "m"
+            self.physics.parameters.Range(-limit, limit, meaning=f"initial value of {n} [{unit}]").check(
+                f"{n}_start", value)
         return self.model.initial_state({n: self.value(f"{n}_start") for n in names})
 
     def create_model(self):
@@ -171,7 +179,10 @@ class GallopingLineAdapter(CoreSlave):
         return model
 
     def update_outputs(self):
-        self.model.outputs(self.state, self.inputs, self.outputs)
+        # inputs out of range (the next step refuses them by name): the outputs stay as
+        # they were, finite, instead of following absurd support motion to inf
+        if self.model.input_violation(self.inputs) is None:
+            self.model.outputs(self.state, self.inputs, self.outputs)
 
     def model_state(self) -> list:
         return self.state.tolist()
@@ -189,13 +200,9 @@ class GallopingLineAdapter(CoreSlave):
     def _refusal(self, status: int, step: float) -> str:
         """Why the kernel did not take the step (the state is unchanged)."""
         if status == self.model.kernel.STATUS_BAD_INPUT:
-            for name, value in zip(self.physics.INPUT_NAMES, self.inputs):
-                if not math.isfinite(value):
-                    return f"input {name} = {float(value)!r}: must be finite"
-            return (f"input U = {float(self.inputs[0])!r}: must be >= 0 m/s (wind toward +z; "
-                    "the ice sits on the windward side)")
+            return self.model.input_violation(self.inputs) or "an input is out of its range"
         if status == self.physics.model.STATUS_TOO_MANY_SUBSTEPS:
-            n, h = self.model.substeps(step, max(float(self.inputs[0]), 0.0))
+            n, h = self.model.substeps(step, self.physics.model._wind_speed(self.inputs))
             return (f"communication step size = {step!r} s: needs {n} RK4 sub-steps of <= "
                     f"{h:.3g} s, more than {self.physics.model.MAX_SUBSTEPS}; use a step of at "
                     f"most {self.physics.model.MAX_SUBSTEPS * h:.6g} s")

@@ -71,6 +71,11 @@ def tower_variables(physics, config: dict) -> list[Variable]:
     return V
 
 
+#: Largest |input force| [N] (a conductor's breaking load is below 1e6 N; the static
+#: forces' range is the same).
+INPUT_FORCE_MAX = 1e9
+
+
 class TowerAdapter(CoreSlave):
     """FMI 2.0 co-simulation slave of one tower top."""
 
@@ -85,16 +90,23 @@ class TowerAdapter(CoreSlave):
         self.state = np.zeros(6)
 
     def update_outputs(self):
-        self.outputs[:] = self.model.outputs(self.state, self.inputs)
+        if self._input_violation() is None:   # else kept: the next step refuses the inputs
+            self.outputs[:] = self.model.outputs(self.state, self.inputs)
+
+    def _input_violation(self) -> str | None:
+        """None, or the first input force that is not finite or beyond INPUT_FORCE_MAX."""
+        for name, value in zip(self.physics_module("tower").INPUT_NAMES, self.inputs.tolist()):
+            if not math.isfinite(value):
+                return f"input {name} = {value!r}: must be finite"
+            if abs(value) > INPUT_FORCE_MAX:
+                return f"input {name} = {value!r}: must be in [{-INPUT_FORCE_MAX:g}, {INPUT_FORCE_MAX:g}] N"
+        return None
 
     def advance(self, time, step):
         forces = self.inputs
-        total = float(forces.sum())
-        if not math.isfinite(total):   # one sum checks all six (inf or nan propagate)
-            for name, value in zip(self.physics_module("tower").INPUT_NAMES, forces):
-                if not math.isfinite(value):
-                    return f"input {name} = {float(value)!r}: must be finite"
-            return "the sum of the input forces overflows: inputs must be below 1e300 N"
+        total = float(abs(forces).max())
+        if not total <= INPUT_FORCE_MAX:   # one test for all six (NaN fails it too)
+            return self._input_violation() or "an input force is out of its range"
         before = self.state.copy()
         self.model.advance(self.state, forces, step)
         if not math.isfinite(float(self.state.sum())):
