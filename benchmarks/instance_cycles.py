@@ -155,12 +155,23 @@ def run_cycles(fmu_path: str, cycles: int, warmup: int, steps: int, mode: str,
 _NAMESPACE: list = []
 
 
+def _needs_tmp() -> bool:
+    """True when the child needs something under /tmp (a virtual environment or a clone
+    there): a new /tmp mounted over it would hide the interpreter or the packages."""
+    import galloping
+
+    needed = [sys.executable, sys.prefix, sys.base_prefix, __file__, galloping.__file__,
+              *os.environ.get("PYTHONPATH", "").split(os.pathsep)]
+    tmp = os.path.realpath("/tmp")
+    return any(p and (os.path.realpath(p) + os.sep).startswith(tmp + os.sep) for p in needed)
+
+
 def private_tmp_supported() -> bool:
     """True when this process may run a child with its own /tmp (a mount namespace via
     ``unshare -m``, which needs root or user namespaces); checked once."""
     if not _NAMESPACE:
         ok = False
-        if shutil.which("unshare") and sys.platform.startswith("linux"):
+        if shutil.which("unshare") and sys.platform.startswith("linux") and not _needs_tmp():
             with tempfile.TemporaryDirectory(prefix="instance_cycles_probe_") as folder:
                 try:
                     out = subprocess.run(["unshare", "-m", "--propagation", "private", "sh", "-c",

@@ -374,14 +374,7 @@ def check_step_refusal(host, kind, current, point, h, on_time, time, status, mes
         if want not in joined:
             fail(f"no message {want!r}", messages)
         return "not at the current time"
-    bad = [(n, float(x)) for n, x in current.items() if not math.isfinite(float(x))]
-    if bad:
-        name, value = bad[0]
-        want = f"input {name} = {value!r}: must be finite"
-        if not any(f"input {n} = {x!r}: must be finite" in joined for n, x in bad):
-            fail(f"no message {want!r}", messages)
-        return "input not finite"
-    # an input out of its range: named with its value and the range, and the value is
+    # an input out of its range (the first bad input in the FMU's order may be this one): named with its value and the range, and the value is
     # indeed outside the range the message states
     for n, x in current.items():
         head = f"input {n} = {float(x)!r}: must be in ["
@@ -391,6 +384,13 @@ def check_step_refusal(host, kind, current, point, h, on_time, time, status, mes
             if lo <= float(x) <= hi:
                 fail(f"input {n} = {x!r} refused although in [{lo}, {hi}]", messages)
             return "input out of range"
+    bad = [(n, float(x)) for n, x in current.items() if not math.isfinite(float(x))]
+    if bad:
+        name, value = bad[0]
+        want = f"input {name} = {value!r}: must be finite"
+        if not any(f"input {n} = {x!r}: must be finite" in joined for n, x in bad):
+            fail(f"no message {want!r}", messages)
+        return "input not finite"
     if f"communication step size = {h!r} s: needs" in joined and "use a step of at most" in joined:
         return "step needs too many RK4 sub-steps"
     if kind == "line" and "rejected:" in joined and "limits" in joined:

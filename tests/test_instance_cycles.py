@@ -38,6 +38,7 @@ def test_instance_cycles_have_bounded_growth_and_leak_nothing(every_fmu):
     """The library loaded once, 250 instances created and freed (a master's pattern)."""
     r = _benchmark().measure(every_fmu, cycles=250, warmup=50, steps=10, mode="instance",
                              timeout=600)
+    assert r["returncode"] == 0, r
     print(f"{r['fmu']}: {r['growth_kib_per_cycle']:.2f} KiB/cycle, fds {r['fds_before']}/"
           f"{r['fds_after']}, {r['ms_per_cycle']:.1f} ms/cycle, {r['isolation']}")
     _check(r)
@@ -50,5 +51,6 @@ def test_cycles_that_reload_or_reextract_leave_nothing(line_fmu, mode):
     there loads the library again (pythonfmu's cannot be unloaded), so the memory bound
     is not asserted; the benchmark prints it."""
     r = _benchmark().measure(line_fmu, cycles=40, warmup=10, steps=5, mode=mode, timeout=600)
+    assert r["returncode"] == 0, r
     print(f"{r['fmu']} ({mode}): {r['growth_kib_per_cycle']:.2f} KiB/cycle")
     _check(r, bound=float("inf"))

@@ -301,14 +301,15 @@ def test_zero_wind_system_stays_at_rest_in_the_master(fmus, spans):
 
 
 def test_libcosim_says_why_a_run_stops(fmus, tmp_path):
-    # a refused step in the middle of the run: a gust far beyond the model's range
+    # a refused step in the middle of the run: a gust that takes the wind beyond the line's
+    # input range (U <= 150 m/s)
     path = write_ssp(tmp_path / "gust", fmu_dir=fmus, ensure=False, wind_parameters={
-        "gust_start": 0.0, "gust_duration": 2.0, "gust_amplitude": 400.0})
+        "U_mean": 100.0, "gust_start": 0.0, "gust_duration": 2.0, "gust_amplitude": 140.0})
     with pytest.raises(SspRunError) as stopped:
         run_ssp_libcosim(path, 5.0, 0.01, record=["line.q_v1"])
     text = str(stopped.value)
     assert "libcosim stopped LineWithTowers.ssp at t = " in text
-    assert "GallopingLine at t = " in text and "rejected" in text  # the FMU's own reason
+    assert "GallopingLine at t = " in text and "must be in [0, 150] m/s" in text  # its reason
     # an invalid parameter: libcosimc terminates its process; in the child it is an error
     path = write_ssp(tmp_path / "bad", fmu_dir=fmus, ensure=False,
                      tower_parameters={"mass_x": -1.0})
