@@ -253,8 +253,12 @@ def _folder_with(folder: Path, modules) -> Path:
 
 
 def test_without_packages_the_fmu_says_to_set_pythonpath(host, unzipped, tmp_path):
+    # PATH without an activated virtual environment: an embedded Python finds "python3" on
+    # PATH, and a pyvenv.cfg beside it gives it that environment's site-packages
     env = _clean_env(LD_PRELOAD=python_runtime_env()["LD_PRELOAD"],
-                     PYTHONHOME=str(_home_without_site_packages(tmp_path)), PYTHONNOUSERSITE="1")
+                     PYTHONHOME=str(_home_without_site_packages(tmp_path)), PYTHONNOUSERSITE="1",
+                     PATH=os.defpath)
+    env.pop("VIRTUAL_ENV", None)
     # nothing on the path: numpy is the first import that fails
     p = run_c_host_fmus(host, [(unzipped["line_fmu"], {}, ["q_v1"])], 2, STEP, env=env, log=True)
     assert p.returncode == 2, describe(p)
