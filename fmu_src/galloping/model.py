@@ -311,6 +311,11 @@ class GallopingModel:
             return self.kernel.STATUS_BAD_INPUT if bad else STATUS_TOO_MANY_SUBSTEPS
         return self.kernel.step(state, inputs, h, n, self.packed, self._backup, out)
 
+    def inputs_ok(self, inputs) -> bool:
+        """True when every input is in its range: the kernel's own compiled check
+        (kernel.input_ok), cheap enough for every output refresh."""
+        return bool(self.kernel.input_ok(inputs, self.P[self.kernel.P_LIMIT_DISP]))
+
     def input_violation(self, inputs) -> str | None:
         """None when the inputs are in their ranges (kernel.input_ok), else the first bad
         one in words: ``input vA = 1e+300 m: must be in [-62.94, 62.94] m (|support

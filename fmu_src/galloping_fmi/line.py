@@ -181,7 +181,7 @@ class GallopingLineAdapter(CoreSlave):
     def update_outputs(self):
         # inputs out of range (the next step refuses them by name): the outputs stay as
         # they were, finite, instead of following absurd support motion to inf
-        if self.model.input_violation(self.inputs) is None:
+        if self.model.inputs_ok(self.inputs):
             self.model.outputs(self.state, self.inputs, self.outputs)
 
     def model_state(self) -> list:
