@@ -9,7 +9,6 @@ compiled kernel, with the state as a plain float vector.
 """
 from __future__ import annotations
 
-import bisect
 import math
 from dataclasses import dataclass
 from typing import Callable, Mapping, Sequence
@@ -18,26 +17,21 @@ import numpy as np
 
 from .jit import load_kernel
 from .parameters import LineParameters
-from .static import StaticConfiguration, gauss_legendre, static_configuration
+from .static import StaticConfiguration, static_configuration
+
+from . import kernel as _constants   # the step-size rule's constants (no compiled call)
 
 #: Divergence limits: a modal displacement beyond LIMIT_DISPLACEMENT_FRACTION * l, or a
 #: torsion coordinate beyond LIMIT_THETA, means the run has left the model's validity.
-LIMIT_DISPLACEMENT_FRACTION = 0.5
-LIMIT_THETA = 20.0 * math.pi
-#: The RK4 step h is also capped so that h |lambda| <= RK4_OMEGA_H_MAX for every eigenvalue
-#: lambda of the linearisation at rest, uncoupled (omega of each direction) and coupled
-#: (the eccentric mass coupling and the aerodynamic stiffness and damping at the current
-#: wind speed U; docs/MODEL.md s.9). RK4 itself is stable up to h |lambda| of about 2.8.
-RK4_OMEGA_H_MAX = 0.25
-#: Wind speeds [m/s] at which the coupled spectral radius is tabulated (see
-#: GallopingModel.internal_step_at); above the last one it is extrapolated proportionally
-#: to U (aerodynamic stiffness ~ U^2, aerodynamic damping ~ U).
-#: Floor of the RK4 step [s]: below it a step would cost more than 1e5 right-hand sides per
-#: simulated second. Where the eigenvalues ask for less (huge aerodynamic coefficients, e_r
-#: a hair below sqrt(I/m)) the floor is used; RK4 may then diverge, and the step is refused
-#: as diverged instead of hanging the host (``below_step_floor`` says why).
-MIN_INTERNAL_STEP = 1e-5
-STEP_CAP_WIND_SPEEDS = (0.0, 0.5, 1.0, 2.0, 4.0, 8.0, 16.0, 32.0, 64.0, 128.0, 256.0)
+#: The RK4 step h is capped so that h |lambda| <= RK4_OMEGA_H_MAX for every eigenvalue
+#: lambda of the linearisation at rest, uncoupled and coupled, at the current wind speed
+#: (tabulated at STEP_CAP_WIND_SPEEDS), never below MIN_INTERNAL_STEP [s]
+#: (docs/MODEL.md s.9). All are the kernel's, restated here for the package's users.
+LIMIT_DISPLACEMENT_FRACTION = _constants.LIMIT_DISPLACEMENT_FRACTION
+LIMIT_THETA = _constants.LIMIT_THETA
+RK4_OMEGA_H_MAX = _constants.RK4_OMEGA_H_MAX
+MIN_INTERNAL_STEP = _constants.MIN_INTERNAL_STEP
+STEP_CAP_WIND_SPEEDS = _constants.STEP_CAP_WIND_SPEEDS
 
 INPUT_NAMES = ("U", "uA", "vA", "wA", "uB", "vB", "wB",
                "vA_dot", "wA_dot", "vB_dot", "wB_dot",
@@ -45,8 +39,8 @@ INPUT_NAMES = ("U", "uA", "vA", "wA", "uB", "vB", "wB",
 
 #: Most RK4 sub-steps in one call of advance() or step_for_master() (tens of seconds of
 #: CPU at N = 2): a longer step is refused with STATUS_TOO_MANY_SUBSTEPS, not run for hours.
-MAX_SUBSTEPS = 10_000_000
-STATUS_TOO_MANY_SUBSTEPS = 4   # set here, not by the kernel (0..3 are the kernel's)
+MAX_SUBSTEPS = _constants.MAX_SUBSTEPS
+STATUS_TOO_MANY_SUBSTEPS = _constants.STATUS_TOO_MANY_SUBSTEPS
 
 STATUS_TEXT = {0: "ok", 1: "the state is no longer finite",
                2: "the state left the model's range",
@@ -72,11 +66,6 @@ def _wind_speed(inputs) -> float:
     kernel then refuses the step anyway)."""
     U = float(inputs[0])
     return U if U >= 0.0 and math.isfinite(U) else 0.0
-
-
-def _python(function):
-    """The plain Python function behind a numba dispatcher (itself without numba)."""
-    return getattr(function, "py_func", function)
 
 
 class ModelDivergedError(RuntimeError):
@@ -110,85 +99,58 @@ class GallopingModel:
     def __init__(self, params: LineParameters):
         p = params.validate()
         self.params = p
-        self.kernel = load_kernel()
+        self.kernel = K = load_kernel()
         N = self.n_modes = int(p.n_modes)
-        st: StaticConfiguration = static_configuration(p)
-        self.static = st
+        nq = p.quadrature_points
+        self.static: StaticConfiguration = static_configuration(p)
+        # the kernel assembles the model (kernel.assemble, docs/MODEL.md s.2, s.4-6, s.9):
+        # the same compiled code as the native FMU's set-up
+        packed = np.zeros(K.packed_size(N, nq))
+        packed[K.M_N], packed[K.M_NQ] = N, nq
+        K.assemble(self.raw_parameters(p), packed, np.empty((4, 6 * N, 6 * N)),
+                   np.empty(K.assemble_work_size(N)))
+        (self.P, self.minv, self.kappa, self.c, self.damping, self.phiq, self.wq, self.xq,
+         self.support_integrals, self.aero, self.probe_phi, self.probe_x) = K.pack_views(packed)
+        self._step_cap, omega, self.mass_blocks = K.setup_views(packed)
+        self.omega_v, self.omega_w, self.omega_theta = omega
+        self.packed = packed
         k = np.arange(1, N + 1, dtype=float)
-        half = 0.5 * p.l
-        self.kappa = (k * np.pi / p.l) ** 2 * half
-        self.c = np.array(st.c, dtype=float)
-        EA_Le = p.EA / st.effective_length
-        mh, Ih = p.m * half, p.I * half
-        self.omega_v = np.sqrt((p.H * self.kappa + EA_Le * self.c**2) / mh)
-        self.omega_w = np.sqrt(p.H * self.kappa / mh)
-        self.omega_theta = np.sqrt(p.GJ * self.kappa / Ih)
-        cos0, sin0 = math.cos(p.theta0), math.sin(p.theta0)
-        blocks = np.zeros((N, 3, 3))
-        blocks[:, 0, 0] = blocks[:, 1, 1] = mh
-        blocks[:, 2, 2] = Ih
-        blocks[:, 0, 2] = blocks[:, 2, 0] = mh * p.e_r * cos0
-        blocks[:, 1, 2] = blocks[:, 2, 1] = mh * p.e_r * sin0
-        self.mass_blocks = blocks
-        self.minv = np.ascontiguousarray(np.linalg.inv(blocks))
-        xi = np.array([[p.damping_ratio(d, j) for j in range(1, N + 1)]
-                       for d in ("v", "w", "theta")])
-        self.damping = np.ascontiguousarray(
-            2.0 * xi * np.vstack([self.omega_v * mh, self.omega_w * mh, self.omega_theta * Ih]))
-        xg, wg = gauss_legendre(p.quadrature_points)
-        self.xq = np.ascontiguousarray(xg * p.l)
-        self.wq = np.ascontiguousarray(wg * p.l)
-        self.phiq = np.ascontiguousarray(np.sin(np.outer(self.xq, k) * np.pi / p.l))
-        # int phi_j (1 - x/l) dx = l/(j pi), int phi_j x/l dx = -l cos(j pi)/(j pi)
-        self.support_integrals = np.ascontiguousarray(
-            np.vstack([p.l / (k * np.pi), -p.l * np.cos(k * np.pi) / (k * np.pi)]))
-        self.aero = np.ascontiguousarray(np.array(p.aero.as_rows(), dtype=float))
-        self.probe_x = np.array([0.25 * p.l, 0.5 * p.l, 0.75 * p.l, p.x_probe])
-        self.probe_phi = np.ascontiguousarray(np.sin(np.outer(self.probe_x, k) * np.pi / p.l))
         # phi_k'(0), phi_k'(l) [1/m]: only for end_slope_reactions (not packed)
         self.dphi_end = np.ascontiguousarray(
             np.vstack([k * np.pi / p.l, k * np.pi / p.l * np.cos(k * np.pi)]))
-        K = self.kernel
-        P = np.zeros(K.N_PARAMS)
-        P[K.P_H], P[K.P_EA_LE], P[K.P_GJ], P[K.P_M] = p.H, EA_Le, p.GJ, p.m
-        P[K.P_ER], P[K.P_COS0], P[K.P_SIN0] = p.e_r, cos0, sin0
-        P[K.P_RHO], P[K.P_D], P[K.P_RC], P[K.P_L] = p.rho_a, p.D, p.R_c_effective, p.l
-        P[K.P_SLOPE_A], P[K.P_SLOPE_B] = st.slope_A, st.slope_B
-        P[K.P_LIMIT_DISP], P[K.P_LIMIT_THETA] = LIMIT_DISPLACEMENT_FRACTION * p.l, LIMIT_THETA
-        self.P = P
         self.n_states = 6 * N
         self.coordinate_names = coordinate_names(N)
         self.output_names = output_names(N)
-        # one packed buffer holds every array the kernel reads (a compiled call with few
-        # arguments is cheap from Python); the attributes become views into it
-        # (the layout functions run as plain Python here: nothing to compile or load)
-        nq = self.wq.shape[0]
-        packed = np.zeros(_python(K.packed_size)(N, nq))
-        packed[K.M_N], packed[K.M_NQ] = N, nq
-        views = _python(K.pack_views)(packed)
-        # packed_size and pack_views describe one layout twice: they must end together
-        if K.M_HEADER + sum(v.size for v in views) != packed.size:
-            raise RuntimeError("kernel.packed_size disagrees with kernel.pack_views")
-        arrays = (self.P, self.minv, self.kappa, self.c, self.damping, self.phiq, self.wq,
-                  self.xq, self.support_integrals, self.aero, self.probe_phi, self.probe_x)
-        if len(views) != len(arrays) or any(v.shape != a.shape for v, a in zip(views, arrays)):
-            raise RuntimeError("kernel.pack_views disagrees with the arrays model.py packs")
-        for view, array in zip(views, arrays):
-            view[...] = array
-        (self.P, self.minv, self.kappa, self.c, self.damping, self.phiq, self.wq, self.xq,
-         self.support_integrals, self.aero, self.probe_phi, self.probe_x) = views
-        self.packed = packed
-        self._backup = np.empty(self.n_states)   # step_for_master: the state before the step
+        self._work = np.empty(K.step_work_size(N))   # step_for_master's scratch
         self._master_dt, self._master_U, self._master_substeps = None, None, None   # step_for_master's cache
         self._rhs_args = (self.P, self.minv, self.kappa, self.c, self.damping, self.phiq,
                           self.wq, self.xq, self.support_integrals, self.aero)
         self._out_args = self._rhs_args + (self.probe_phi, self.probe_x)
-        omega_max = max(self.omega_v.max(), self.omega_w.max(), self.omega_theta.max())
-        self._step_cap_uncoupled = min(p.max_internal_step, RK4_OMEGA_H_MAX / omega_max)
-        self.spectral_radius = self._coupled_spectral_radius(STEP_CAP_WIND_SPEEDS)
-        self._step_cap_speeds = STEP_CAP_WIND_SPEEDS
+        #: max |lambda| [1/s] of the coupled Jacobian at rest at each STEP_CAP_WIND_SPEEDS
+        self.spectral_radius = self._step_cap[1:]
+        self._step_cap_uncoupled = float(self._step_cap[0])
         #: largest RK4 step [s] in still air (internal_step_at(0))
         self.internal_step = self.internal_step_at(0.0)
+
+    @staticmethod
+    def raw_parameters(p: LineParameters) -> np.ndarray:
+        """The kernel's raw parameter vector (kernel.R_*) of validated parameters p: the
+        scalars, the damping ratios (3, N) and the aerodynamic coefficients (3, 4)."""
+        layout = _constants   # the kernel's R_* indices (no compiled call)
+        N = int(p.n_modes)
+        R = np.zeros(layout.R_N_SCALARS + 3 * N + 12)
+        for index, value in ((layout.R_H, p.H), (layout.R_L, p.l), (layout.R_M, p.m),
+                             (layout.R_E, p.E), (layout.R_A, p.A), (layout.R_GJ, p.GJ),
+                             (layout.R_I, p.I), (layout.R_THETA0, p.theta0),
+                             (layout.R_RHO, p.rho_a), (layout.R_G, p.g), (layout.R_D, p.D),
+                             (layout.R_RC, p.R_c_effective), (layout.R_ER, p.e_r),
+                             (layout.R_X_PROBE, p.x_probe),
+                             (layout.R_MAX_STEP, p.max_internal_step)):
+            R[index] = value
+        R[layout.R_N_SCALARS:layout.R_N_SCALARS + 3 * N] = [
+            p.damping_ratio(d, j) for d in ("v", "w", "theta") for j in range(1, N + 1)]
+        R[layout.R_N_SCALARS + 3 * N:] = np.ravel(p.aero.as_rows())
+        return R
 
     # -- vectors ----------------------------------------------------------------------
     def initial_state(self, coordinates: Mapping[str, float] | None = None,
@@ -214,59 +176,21 @@ class GallopingModel:
     def rhs(self, state: np.ndarray, inputs: np.ndarray) -> np.ndarray:
         """ds/dt of the first-order system (docs/MODEL.md s.3-7)."""
         ds = np.empty(self.n_states)
-        work = np.empty((3, self.n_modes))
+        work = np.empty(3 * self.n_modes)
         self.kernel.rhs(np.ascontiguousarray(state, dtype=float), inputs, *self._rhs_args,
                         ds, work)
         return ds
 
-    def _coupled_spectral_radius(self, speeds) -> np.ndarray:
-        """max |lambda| [1/s] of the Jacobian of rhs at rest (zero state and support
-        motion) for each wind speed in ``speeds`` [m/s]. At rest the Jacobian is exactly
-        J0 + U J1 + U^2 J2 (docs/MODEL.md s.6: the dynamic pressure ~ U^2, the angle of
-        attack ~ velocity/U), so three central-difference Jacobians give it at any U."""
-        n = self.n_states
-        s0 = np.zeros(n)
-        delta = 1e-6
-
-        def jac(U):
-            u = self.inputs(U)
-            J = np.empty((n, n))
-            for i in range(n):
-                sp, sm = s0.copy(), s0.copy()
-                sp[i], sm[i] = delta, -delta
-                J[:, i] = (self.rhs(sp, u) - self.rhs(sm, u)) / (2.0 * delta)
-            return J
-        Ja, Jb, Jc = jac(0.0), jac(1.0), jac(2.0)
-        J2 = 0.5 * (Jc - 2.0 * Jb + Ja)
-        J1 = Jb - Ja - J2
-        radius = np.empty(len(speeds))
-        for i, U in enumerate(speeds):
-            J = Ja + U * J1 + U * U * J2
-            try:
-                radius[i] = np.max(np.abs(np.linalg.eigvals(J))) if np.all(np.isfinite(J)) else np.inf
-            except np.linalg.LinAlgError:   # no convergence: treat as unbounded (the floor)
-                radius[i] = np.inf
-        return radius
-
     def internal_step_at(self, U: float) -> float:
-        """Largest RK4 step [s] at wind speed U [m/s]: the smallest of max_internal_step,
-        0.25/omega of the fastest uncoupled mode and 0.25/|lambda|max of the coupled
-        linearisation at rest (``spectral_radius``, tabulated at STEP_CAP_WIND_SPEEDS and
-        interpolated linearly in U; beyond the last speed, proportional to U); never below
-        MIN_INTERNAL_STEP."""
-        return max(MIN_INTERNAL_STEP, min(self._step_cap_uncoupled, self._coupled_cap(U)))
+        """Largest RK4 step [s] at wind speed U [m/s] (kernel.internal_step_at): the
+        smallest of max_internal_step, 0.25/omega of the fastest uncoupled mode and
+        0.25/|lambda|max of the coupled linearisation at rest (``spectral_radius``,
+        tabulated at STEP_CAP_WIND_SPEEDS and interpolated linearly in U; beyond the last
+        speed, proportional to U); never below MIN_INTERNAL_STEP."""
+        return float(self.kernel.internal_step_at(float(U), self._step_cap))
 
     def _coupled_cap(self, U: float) -> float:
-        speeds, radius = self._step_cap_speeds, self.spectral_radius
-        U = U if U >= 0.0 else 0.0   # NaN or negative: the kernel refuses such a step anyway
-        if U >= speeds[-1]:
-            r = radius[-1] * U / speeds[-1]
-        else:
-            i = max(bisect.bisect_right(speeds, U) - 1, 0)
-            f = (U - speeds[i]) / (speeds[i + 1] - speeds[i])
-            r = radius[i] + f * (radius[i + 1] - radius[i])
-        r = float(r)
-        return RK4_OMEGA_H_MAX / r if math.isfinite(r) and r > 0.0 else 0.0
+        return float(self.kernel.coupled_cap(float(U), self._step_cap))
 
     def below_step_floor(self, U: float) -> bool:
         """True when the coupled eigenvalues at U [m/s] ask for a step below
@@ -274,9 +198,9 @@ class GallopingModel:
         return self._coupled_cap(U) < MIN_INTERNAL_STEP
 
     def substeps(self, dt: float, U: float = 0.0) -> tuple[int, float]:
-        """(n, h): dt [s] cut into n equal RK4 steps h <= internal_step_at(U)."""
-        ratio = dt / self.internal_step_at(U) * (1.0 - 1e-12)
-        n = max(1, math.ceil(ratio)) if math.isfinite(ratio) else MAX_SUBSTEPS + 1
+        """(n, h): dt [s] cut into n equal RK4 steps h <= internal_step_at(U)
+        (kernel.substep_count; n = MAX_SUBSTEPS + 1 when more are needed)."""
+        n = int(self.kernel.substep_count(float(dt), float(U), self._step_cap))
         return n, dt / n
 
     def advance(self, state: np.ndarray, inputs: np.ndarray, dt: float) -> int:
@@ -309,7 +233,7 @@ class GallopingModel:
         if n > MAX_SUBSTEPS:   # a bad input is the first reason, as in the kernel's step
             bad = self.input_violation(inputs) is not None
             return self.kernel.STATUS_BAD_INPUT if bad else STATUS_TOO_MANY_SUBSTEPS
-        return self.kernel.step(state, inputs, h, n, self.packed, self._backup, out)
+        return self.kernel.step(state, inputs, h, n, self.packed, self._work, out)
 
     def inputs_ok(self, inputs) -> bool:
         """True when every input is in its range: the kernel's own compiled check
@@ -370,7 +294,7 @@ class GallopingModel:
         first step is not slow; changes nothing."""
         s, u = np.zeros(self.n_states), self.inputs()
         self.kernel.advance(s, u, 0.0, 0, *self._rhs_args)
-        self.kernel.step(s, u, 0.0, 0, self.packed, np.empty(self.n_states),
+        self.kernel.step(s, u, 0.0, 0, self.packed, np.empty(self._work.shape[0]),
                          np.empty(len(self.output_names)))
         self.outputs(s, u)
 
