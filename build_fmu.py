@@ -5,11 +5,15 @@
     python build_fmu.py --modes 4          # dist/GallopingLine_4modes.fmu
     python build_fmu.py --ssp              # also dist/LineWithTowers.ssp
     python build_fmu.py --ssp --spans 3    # also dist/LineSection_3spans.ssp
+    python build_fmu.py --native           # dist/GallopingLineNative.fmu (no Python in the host;
+                                           # needs a C compiler at build time)
+    python build_fmu.py --native --modes 4 # dist/GallopingLineNative_4modes.fmu
     python build_fmu.py --print-nomenclature [--fmu NAME]
     eval "$(python build_fmu.py --host-env)"   # a shell for C/C++ importers of the FMUs
 
 A thin command line over ``galloping_cosim.build`` (FMU registry, XML completion) and
-``galloping_cosim.ssp`` (SSP writer); ``--host-env`` is ``galloping_cosim.host_env``.
+``galloping_cosim.ssp`` (SSP writer); ``--native`` is ``galloping_native.build``;
+``--host-env`` is ``galloping_cosim.host_env``.
 """
 from __future__ import annotations
 
@@ -34,6 +38,9 @@ def main(argv=None) -> int:
                         help="also write the SSP package of the coupled system")
     parser.add_argument("--spans", type=int, default=None,
                         help="with --ssp: LineSection_<N>spans.ssp (N spans, N + 1 towers)")
+    parser.add_argument("--native", action="store_true",
+                        help="build GallopingLineNative.fmu instead: the kernel compiled ahead of time "
+                             "with a C FMI layer, runs without Python (needs a C compiler now)")
     parser.add_argument("--print-nomenclature", action="store_true",
                         help="print the README's nomenclature table(s) and stop")
     parser.add_argument("--host-env", action="store_true",
@@ -46,6 +53,17 @@ def main(argv=None) -> int:
         parser.error("--spans needs --ssp")
     if args.modes is not None and args.fmu not in (None, "GallopingLine"):
         parser.error("--modes applies to GallopingLine only")
+    if args.native:
+        if args.ssp or args.print_nomenclature or args.fmu not in (None, "GallopingLine"):
+            parser.error("--native builds GallopingLineNative (with --modes, --out) only")
+        from galloping_native.build import NativeBuildError, build_native_fmu
+
+        try:
+            print(f"built {build_native_fmu('GallopingLine', args.out, args.modes)}")
+        except (NativeBuildError, ValueError) as err:
+            print(f"build_fmu.py: error: {err}", file=sys.stderr)
+            return 2
+        return 0
     names = [args.fmu] if args.fmu else (["GallopingLine"] if args.modes else list(build.FMUS))
     if args.print_nomenclature:
         for name in names:

@@ -46,6 +46,15 @@ def wind_fmu(fmu_dir):
     return build_fmu("WindGust", fmu_dir)
 
 
+@pytest.fixture(scope="session")
+def native_line_fmu(fmu_dir):
+    """GallopingLineNative.fmu (2 modes) built from the working tree for this session
+    (needs the C compiler that CI has)."""
+    from galloping_native.build import build_native_fmu
+
+    return build_native_fmu("GallopingLine", fmu_dir)
+
+
 @pytest.fixture(params=["line_fmu", "tower_fmu", "wind_fmu"])
 def every_fmu(request):
     """Each FMU of the project in turn (compliance tests run on all of them)."""

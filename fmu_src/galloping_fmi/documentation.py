@@ -43,9 +43,14 @@ def nomenclature_markdown(variables: list[Variable]) -> str:
     return "\n".join(rows)
 
 
-def documentation_html(spec, variables: list[Variable], version: str, config: dict) -> str:
-    """documentation/index.html of one FMU (spec: its ``core.FmuSpec``)."""
+def documentation_html(spec, variables: list[Variable], version: str, config: dict,
+                       title: str | None = None, status_note: str = STATUS_NOTE,
+                       host_note: str | None = None, built_with: str = "built with pythonfmu") -> str:
+    """documentation/index.html of one FMU (spec: its ``core.FmuSpec``); the native build
+    (``galloping_native.build``) gives its own title, status and host notes."""
     esc = html.escape
+    title = title or spec.name
+    host_note = C_HOST_NOTE.format(name=spec.name) if host_note is None else host_note
     rows = "\n".join(
         f"<tr><td><code>{esc(v.name)}</code></td><td>{v.causality}</td><td>{esc(v.unit or '-')}</td>"
         f"<td>{esc(_fmt(v))}</td><td>{esc(v.description)}</td></tr>" for v in variables)
@@ -53,15 +58,15 @@ def documentation_html(spec, variables: list[Variable], version: str, config: di
     sections = "\n".join(f"<h2>{esc(title)}</h2><pre>{esc(text)}</pre>"
                          for title, text in spec.documentation)
     return f"""<!DOCTYPE html>
-<html lang="en"><head><meta charset="utf-8"><title>{esc(spec.name)} FMU</title>
+<html lang="en"><head><meta charset="utf-8"><title>{esc(title)} FMU</title>
 <style>body{{font-family:sans-serif;max-width:60em;margin:2em auto}}td,th{{border-bottom:1px solid #ccc;padding:2px 6px;text-align:left}}pre{{background:#f4f4f4;padding:1em;overflow-x:auto;white-space:pre-wrap}}</style>
 </head><body>
-<h1>{esc(spec.name)}, version {esc(version)}{esc(variant)}</h1>
-<p>{esc(spec.description)} FMI 2.0 co-simulation, built with pythonfmu by the galloping-line
+<h1>{esc(title)}, version {esc(version)}{esc(variant)}</h1>
+<p>{esc(spec.description)} FMI 2.0 co-simulation, {esc(built_with)} by the galloping-line
 project. <b>All angles are radians</b>; every Real carries its SI unit.</p>
 {sections}
-<h2>Errors and statuses</h2><pre>{esc(STATUS_NOTE)}</pre>
-<h2>Using it from a C/C++ importer</h2><pre>{esc(C_HOST_NOTE.format(name=spec.name))}</pre>
+<h2>Errors and statuses</h2><pre>{esc(status_note)}</pre>
+<h2>Using it from a C/C++ importer</h2><pre>{esc(host_note)}</pre>
 <h2>Variables</h2>
 <table><tr><th>name</th><th>causality</th><th>unit</th><th>default</th><th>description</th></tr>
 {rows}
