@@ -5,6 +5,7 @@ to 1e-12, here bit for bit), need nothing but the C library (ldd; a C host with 
 environment), pass both compliance checkers, and report bad parameters and inputs with
 the same named messages, with the statuses FMI 2.0 intends.
 """
+import json
 import os
 import subprocess
 import sys
@@ -345,3 +346,39 @@ def test_native_variant_with_four_modes_equals_the_pythonfmu_variant(tmp_path):
     b = simulate_fmu(str(native), stop_time=20.0, output_interval=0.05, start_values={"U": 12.0})
     _assert_same(a, b)
     assert "q_theta4" in b.dtype.names
+
+
+_LIBCOSIM = r"""
+import json, sys
+from libcosimpy.CosimExecution import CosimExecution
+from libcosimpy.CosimObserver import CosimObserver
+from libcosimpy.CosimSlave import CosimLocalSlave
+fmu, names = sys.argv[1], sys.argv[2].split(",")
+execution = CosimExecution.from_step_size(step_size=50_000_000)   # 0.05 s in ns
+index = execution.add_local_slave(CosimLocalSlave(fmu_path=fmu, instance_name="line"))
+refs = {v.name.decode(): v.reference for v in execution.slave_variables(index)}
+execution.real_initial_value(index, refs["U"], 7.0)
+observer = CosimObserver.create_last_value()
+execution.add_observer(observer)
+for _ in range(200):
+    assert execution.step()
+print("RESULT", json.dumps(observer.last_real_values(index, [refs[n] for n in names])))
+"""
+
+
+def test_libcosim_runs_it_and_gets_fmpys_numbers(native_line_fmu):
+    """libcosim (Open Simulation Platform's C++ engine, through libcosimpy) loads the
+    native library with nothing of the FMU's Python set (no PYTHONHOME/PYTHONPATH/
+    LD_PRELOAD in its environment)."""
+    names = ["q_v1", "q_w1", "tau", "FA_y"]
+    env = {k: v for k, v in os.environ.items() if k not in ("LD_PRELOAD", "PYTHONHOME", "PYTHONPATH")}
+    p = subprocess.run([sys.executable, "-c", _LIBCOSIM, str(native_line_fmu), ",".join(names)],
+                       env=env, capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0, p.stderr[-2000:]
+    line = next(x for x in p.stdout.splitlines() if x.startswith("RESULT "))   # after libcosim's log
+    got = np.array(json.loads(line[len("RESULT "):]))
+    with Slave(native_line_fmu, {"U": 7.0}) as s:
+        expected = s.run(200, 0.05, names)[-1]
+    # libcosim counts time in integer nanoseconds: the same steps of 0.05 s
+    np.testing.assert_allclose(got, expected, rtol=1e-12)
+    assert abs(got[0]) > 1e-3

@@ -9,7 +9,8 @@ from fmpy import read_model_description
 ROOT = Path(__file__).resolve().parent.parent
 
 
-@pytest.mark.parametrize("fixture,heading", [("line_fmu", "GallopingLine"), ("tower_fmu", "Tower"),
+@pytest.mark.parametrize("fixture,heading", [("line_fmu", "GallopingLine"), ("native_line_fmu", "GallopingLine"),
+                                             ("tower_fmu", "Tower"),
                                              ("wind_fmu", "WindGust")])
 def test_nomenclature_table_agrees_with_the_xml(fixture, heading, request):
     text = (ROOT / "README.md").read_text()
