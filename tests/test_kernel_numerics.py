@@ -43,6 +43,7 @@ def test_spectral_radius_of_second_order_systems(n):
     (np.triu(np.arange(1.0, 17.0).reshape(4, 4)), 16.0),
     (np.array([[0.0, 4.0], [-4.0, 0.0]]), 4.0),
     (np.array([[-2.5]]), 2.5),
+    (np.roll(np.eye(7), 1, axis=1), 1.0),   # a cyclic permutation: needs the exceptional shifts
 ])
 def test_spectral_radius_of_special_matrices(a, expected):
     assert radius(a) == pytest.approx(expected, rel=1e-12, abs=1e-300)

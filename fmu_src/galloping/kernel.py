@@ -836,20 +836,19 @@ _EPS = 2.220446049250313e-16  # double-precision machine epsilon
 
 @njit(**_JIT)
 def spectral_radius(a, n):
-    """Return max |lambda| of the leading n x n block of ``a`` (overwritten).
+    """Return max |lambda| over the eigenvalues of the leading n x n block of
+    the C-contiguous float64 array ``a``, which is overwritten as work space.
 
-    Returns math.inf if an entry is not finite or the QR iteration fails.
+    Returns math.inf if an entry is not finite or the QR iteration fails,
+    and 0.0 for n <= 0.
     """
-    if n <= 0:
-        return 0.0
-
-    # Stage 0: reject NaN/inf input (x - x is NaN exactly for non-finite x).
+    # Stage 0: reject NaN/inf input (x - x is NaN for inf/NaN, else 0).
+    bad = 0.0
     for i in range(n):
         for j in range(n):
-            if a[i, j] - a[i, j] != 0.0:
-                return math.inf
-    if n == 1:
-        return math.fabs(a[0, 0])
+            bad += a[i, j] - a[i, j]
+    if n <= 0 or bad != 0.0:
+        return 0.0 if n <= 0 else math.inf
 
     # Stage 1: balance -- a diagonal similarity by powers of 2 that makes the
     # off-diagonal row and column norms comparable (exact, so eigenvalues
@@ -863,9 +862,9 @@ def spectral_radius(a, n):
                 if j != i:
                     c += math.fabs(a[j, i])
                     r += math.fabs(a[i, j])
-            if c == 0.0 or r == 0.0:
-                continue
             s = c + r
+            if c == 0.0 or r == 0.0 or not s < math.inf:
+                continue
             f = 1.0
             while c < 0.5 * r:
                 c *= 4.0
@@ -882,44 +881,68 @@ def spectral_radius(a, n):
         if not changed:
             break
 
-    # Stage 2: Householder reduction to upper Hessenberg form.  For column k
-    # the reflector H = I - beta v v^T zeroes a[k+2:, k]; v[0] is held in v0
-    # and v[1:] in a[k+2:, k] until both products H A H are applied.
+    # Stage 2: Householder reduction to upper Hessenberg form, carried out on
+    # the transpose so that every inner loop runs along contiguous rows:
+    # transpose, reduce to LOWER Hessenberg form (a[i, j] = 0 for j > i + 1),
+    # transpose back.  Step k: the reflector H = I - beta v v^T (indices
+    # k+1..n-1) zeroes a[k, k+2:]; v[0] is held in v0 and v[1:] in a[k, k+2:]
+    # until H A H is done.
+    for i in range(n):
+        for j in range(i):
+            t = a[i, j]
+            a[i, j] = a[j, i]
+            a[j, i] = t
     for k in range(n - 2):
         scale = 0.0
-        for i in range(k + 1, n):
-            scale = max(scale, math.fabs(a[i, k]))
+        for j in range(k + 1, n):
+            scale = max(scale, math.fabs(a[k, j]))
         if scale == 0.0:
             continue
         ss = 0.0
-        for i in range(k + 1, n):
-            a[i, k] /= scale
-            ss += a[i, k] * a[i, k]
-        sigma = math.copysign(math.sqrt(ss), a[k + 1, k])
-        v0 = a[k + 1, k] + sigma
-        beta = 1.0 / (sigma * v0)
-        # Left product H A on columns k+1 .. n-1.
         for j in range(k + 1, n):
-            s = v0 * a[k + 1, j]
-            for i in range(k + 2, n):
-                s += a[i, k] * a[i, j]
-            s *= beta
-            a[k + 1, j] -= s * v0
-            for i in range(k + 2, n):
-                a[i, j] -= s * a[i, k]
-        # Right product (H A) H on all rows, columns k+1 .. n-1.
-        for i in range(n):
-            s = a[i, k + 1] * v0
+            a[k, j] /= scale
+            ss += a[k, j] * a[k, j]
+        sigma = math.copysign(math.sqrt(ss), a[k, k + 1])
+        v0 = a[k, k + 1] + sigma
+        beta = 1.0 / (sigma * v0)          # = 2 / |v|^2
+        # Right product A H on rows k+1 .. n-1 (rows < k are zero there).
+        for i in range(k + 1, n):
+            t = v0 * a[i, k + 1]
             for j in range(k + 2, n):
-                s += a[i, j] * a[j, k]
-            s *= beta
-            a[i, k + 1] -= s * v0
+                t += a[i, j] * a[k, j]
+            t *= beta
+            a[i, k + 1] -= t * v0
             for j in range(k + 2, n):
-                a[i, j] -= s * a[j, k]
-        # Column k of H A H is (-sigma * scale) e_{k+1}.
-        a[k + 1, k] = -sigma * scale
+                a[i, j] -= t * a[k, j]
+        # Left product H A on rows k+1 .. n-1, all columns, by row updates:
+        # build w = v^T A in row k+1, update rows i > k+1 by -beta v_i w, and
+        # rebuild row k+1 of H A as -(w + sum_i v_i * new row i) / v0
+        # (this uses beta |v|^2 = 2).
+        for j in range(n):
+            a[k + 1, j] *= v0
         for i in range(k + 2, n):
-            a[i, k] = 0.0
+            vi = a[k, i]
+            for j in range(n):
+                a[k + 1, j] += vi * a[i, j]
+        for i in range(k + 2, n):
+            t = beta * a[k, i]
+            for j in range(n):
+                a[i, j] -= t * a[k + 1, j]
+        for i in range(k + 2, n):
+            vi = a[k, i]
+            for j in range(n):
+                a[k + 1, j] += vi * a[i, j]
+        for j in range(n):
+            a[k + 1, j] /= -v0
+        # Row k of H A H is (-sigma * scale) e_{k+1}^T.
+        a[k, k + 1] = -sigma * scale
+        for j in range(k + 2, n):
+            a[k, j] = 0.0
+    for i in range(n):
+        for j in range(i):
+            t = a[i, j]
+            a[i, j] = a[j, i]
+            a[j, i] = t
 
     # Stage 3: Francis double-shift QR on the Hessenberg matrix (eigenvalues
     # only, so transformations are restricted to the active block l..hi).
@@ -934,26 +957,27 @@ def spectral_radius(a, n):
     total = 0        # all iterations
     maxit = 30 * n
     while hi >= 0:
-        # Look for a negligible sub-diagonal entry a[l, l-1], l <= hi.
+        # Find the largest l <= hi with a negligible a[l, l-1] (or l = 0).
         l = hi
-        while l > 0:
+        searching = True
+        while searching and l > 0:
             s = math.fabs(a[l - 1, l - 1]) + math.fabs(a[l, l])
             if s == 0.0:
                 s = anorm
             if math.fabs(a[l, l - 1]) <= _EPS * s:
                 a[l, l - 1] = 0.0
-                break
-            l -= 1
+                searching = False
+            else:
+                l -= 1
         x = a[hi, hi]
+        y = a[hi - 1, hi - 1] if hi > 0 else 0.0
+        w = a[hi, hi - 1] * a[hi - 1, hi] if hi > 0 else 0.0
         if l == hi:
             # A 1x1 block has split off: one real eigenvalue.
             rho = max(rho, math.fabs(x + shift))
             hi -= 1
             its = 0
-            continue
-        y = a[hi - 1, hi - 1]
-        w = a[hi, hi - 1] * a[hi - 1, hi]
-        if l == hi - 1:
+        elif l == hi - 1:
             # A 2x2 block has split off: a real or complex-conjugate pair.
             p = 0.5 * (y - x)
             q = p * p + w
@@ -970,145 +994,154 @@ def spectral_radius(a, n):
                 rho = max(rho, math.hypot(x + p, z))
             hi -= 2
             its = 0
-            continue
-        # No deflation yet: give up after maxit sweeps in total.
-        if total >= maxit:
-            return math.inf
-        if its == 10 or its == 20:
-            # Exceptional shift to break a stagnating cycle.
-            shift += x
-            for i in range(hi + 1):
-                a[i, i] -= x
-            s = math.fabs(a[hi, hi - 1]) + math.fabs(a[hi - 1, hi - 2])
-            x = 0.75 * s
-            y = x
-            w = -0.4375 * s * s
-        its += 1
-        total += 1
-        # Find the start m >= l of the bulge: the first column of
-        # (A - s1 I)(A - s2 I) is (p, q, r, 0, ...) at row m, and we start
-        # where two consecutive small sub-diagonals make a[m, m-1] ignorable.
-        m = hi - 2
-        while True:
-            z = a[m, m]
-            r = x - z
-            s = y - z
-            p = (r * s - w) / a[m + 1, m] + a[m, m + 1]
-            q = a[m + 1, m + 1] - z - r - s
-            r = a[m + 2, m + 1]
-            s = math.fabs(p) + math.fabs(q) + math.fabs(r)
-            p /= s
-            q /= s
-            r /= s
-            if m == l:
-                break
-            u = math.fabs(a[m, m - 1]) * (math.fabs(q) + math.fabs(r))
-            v = math.fabs(p) * (math.fabs(a[m - 1, m - 1]) + math.fabs(z)
-                                + math.fabs(a[m + 1, m + 1]))
-            if u <= _EPS * v:
-                break
-            m -= 1
-        for i in range(m + 2, hi + 1):
-            a[i, i - 2] = 0.0
-            if i != m + 2:
-                a[i, i - 3] = 0.0
-        # Chase the bulge down with 3x3 (last one 2x2) Householder reflectors.
-        for k in range(m, hi):
-            last = k == hi - 1
-            if k != m:
-                p = a[k, k - 1]
-                q = a[k + 1, k - 1]
-                r = 0.0 if last else a[k + 2, k - 1]
-                x = math.fabs(p) + math.fabs(q) + math.fabs(r)
-                if x == 0.0:
-                    continue
-                p /= x
-                q /= x
-                r /= x
-            s = math.copysign(math.sqrt(p * p + q * q + r * r), p)
-            if s == 0.0:
-                continue
-            if k == m:
-                if l != m:
-                    a[k, k - 1] = -a[k, k - 1]
-            else:
-                a[k, k - 1] = -s * x
-            p += s
-            x = p / s
-            y = q / s
-            z = r / s
-            q /= p
-            r /= p
-            # Reflector from the left on rows k..k+2, columns k..hi.
-            for j in range(k, hi + 1):
-                p = a[k, j] + q * a[k + 1, j]
-                if not last:
-                    p += r * a[k + 2, j]
-                    a[k + 2, j] -= p * z
-                a[k + 1, j] -= p * y
-                a[k, j] -= p * x
-            # Reflector from the right on columns k..k+2, rows l..k+3.
-            for i in range(l, min(hi, k + 3) + 1):
-                p = x * a[i, k] + y * a[i, k + 1]
-                if not last:
-                    p += z * a[i, k + 2]
-                    a[i, k + 2] -= p * r
-                a[i, k + 1] -= p * q
-                a[i, k] -= p
-    if rho - rho != 0.0:
-        return math.inf
+        elif total >= maxit:
+            # No convergence within 30 n iterations in total: give up.
+            rho = math.inf
+            hi = -1
+        else:
+            if its == 10 or its == 20:
+                # Exceptional shift to break a stagnating cycle.
+                shift += x
+                for i in range(hi + 1):
+                    a[i, i] -= x
+                s = math.fabs(a[hi, hi - 1]) + math.fabs(a[hi - 1, hi - 2])
+                x = 0.75 * s
+                y = x
+                w = -0.4375 * s * s
+            its += 1
+            total += 1
+            # Find the start m >= l of the bulge: the first column of
+            # (A - s1 I)(A - s2 I) is (p, q, r, 0, ...)^T at row m; start
+            # where two small consecutive sub-diagonals let a[m, m-1] go.
+            m = hi - 2
+            searching = True
+            while searching:
+                z = a[m, m]
+                r = x - z
+                s = y - z
+                p = (r * s - w) / a[m + 1, m] + a[m, m + 1]
+                q = a[m + 1, m + 1] - z - r - s
+                r = a[m + 2, m + 1]
+                s = math.fabs(p) + math.fabs(q) + math.fabs(r)
+                p /= s
+                q /= s
+                r /= s
+                if m == l:
+                    searching = False
+                else:
+                    u = math.fabs(a[m, m - 1]) * (math.fabs(q) + math.fabs(r))
+                    v = math.fabs(p) * (math.fabs(a[m - 1, m - 1])
+                                        + math.fabs(z)
+                                        + math.fabs(a[m + 1, m + 1]))
+                    if u <= _EPS * v:
+                        searching = False
+                    else:
+                        m -= 1
+            for i in range(m + 2, hi + 1):
+                a[i, i - 2] = 0.0
+                if i != m + 2:
+                    a[i, i - 3] = 0.0
+            # Chase the bulge down with 3x3 (last one 2x2) reflectors.
+            for k in range(m, hi):
+                last = k == hi - 1
+                x = 1.0
+                if k != m:
+                    p = a[k, k - 1]
+                    q = a[k + 1, k - 1]
+                    r = 0.0 if last else a[k + 2, k - 1]
+                    x = math.fabs(p) + math.fabs(q) + math.fabs(r)
+                    if x != 0.0:
+                        p /= x
+                        q /= x
+                        r /= x
+                s = math.copysign(math.sqrt(p * p + q * q + r * r), p)
+                if x != 0.0 and s != 0.0:
+                    if k == m:
+                        if l != m:
+                            a[k, k - 1] = -a[k, k - 1]
+                    else:
+                        a[k, k - 1] = -s * x
+                    p += s
+                    x = p / s
+                    y = q / s
+                    z = r / s
+                    q /= p
+                    r /= p
+                    # Reflector from the left: rows k..k+2, columns k..hi.
+                    for j in range(k, hi + 1):
+                        p = a[k, j] + q * a[k + 1, j]
+                        if not last:
+                            p += r * a[k + 2, j]
+                            a[k + 2, j] -= p * z
+                        a[k + 1, j] -= p * y
+                        a[k, j] -= p * x
+                    # Reflector from the right: columns k..k+2, rows l..k+3.
+                    for i in range(l, min(hi, k + 3) + 1):
+                        p = x * a[i, k] + y * a[i, k + 1]
+                        if not last:
+                            p += z * a[i, k + 2]
+                            a[i, k + 2] -= p * r
+                        a[i, k + 1] -= p * q
+                        a[i, k] -= p
+    if not rho < math.inf:
+        rho = math.inf   # no convergence, or overflow/NaN on the way
     return rho
 
 
 @njit(**_JIT)
 def gauss_legendre(n, x, w):
-    """Fill x[0:n], w[0:n] with n-point Gauss-Legendre nodes (ascending) and
-    weights on [0, 1]."""
-    half = (n + 1) // 2
-    for i in range(half):
-        # Initial guess for the i-th largest root of P_n on [-1, 1].
+    """Fill x[0:n], w[0:n] with the n-point Gauss-Legendre nodes (ascending)
+    and weights on [0, 1]; the caller supplies x and w of length >= n."""
+    for i in range((n + 1) // 2):
+        # Newton's method for the i-th largest root t of P_n on [-1, 1].
         t = math.cos(math.pi * (i + 0.75) / (n + 0.5))
-        extra = 0
-        for it in range(100):
-            # Evaluate P_n(t) by the three-term recurrence (and P_n'(t):
-            # near +-1 this sum has no cancellation, unlike the textbook
-            # n (t P_n - P_{n-1}) / (t^2 - 1)).
-            p1 = 1.0
-            p0 = 0.0
+        u = 1.0 - t
+        stage = 0        # 0: iterating, 1: extra step taken, 2: done
+        p = 0.0
+        dp = 1.0
+        for it in range(103):
+            # P_n(t) by the three-term recurrence, and P_n'(t) by
+            # P_k' = t P_{k-1}' + k P_{k-1}.  For t > 1/2 the recurrence is
+            # run on the differences d_k = P_k - P_{k-1} with u = 1 - t
+            # (Reinsch's form), which avoids the ~n^1.5 eps error growth of
+            # the plain recurrence near t = 1.
             dp = 0.0
-            for k in range(1, n + 1):
-                p2 = p0
-                p0 = p1
-                p1 = ((2.0 * k - 1.0) * t * p0 - (k - 1.0) * p2) / k
-                dp = t * dp + k * p0
-            # Newton step with P_n'(t) from P_k' = t P_{k-1}' + k P_{k-1}.
-            dt = p1 / dp
+            if t > 0.5:
+                p = 1.0
+                d = 0.0
+                for k in range(1, n + 1):
+                    dp = t * dp + k * p
+                    d = ((k - 1.0) * d - (2.0 * k - 1.0) * u * p) / k
+                    p += d
+            else:
+                p = 1.0
+                q = 0.0
+                for k in range(1, n + 1):
+                    dp = t * dp + k * p
+                    r = q
+                    q = p
+                    p = ((2.0 * k - 1.0) * t * q - (k - 1.0) * r) / k
+            if stage == 2:
+                break    # p, dp are now evaluated at the final root
+            # Newton step; once |dt| <= 1e-15, take exactly one more.
+            dt = p / dp
             t -= dt
-            # After |dt| <= 1e-15, take exactly one more step and stop.
-            if extra == 1:
-                break
-            if math.fabs(dt) <= 1e-15:
-                extra = 1
-        # P_n'(t) at the final root for the weight 2 / ((1 - t^2) P_n'^2).
-        p1 = 1.0
-        p0 = 0.0
-        dp = 0.0
-        for k in range(1, n + 1):
-            p2 = p0
-            p0 = p1
-            p1 = ((2.0 * k - 1.0) * t * p0 - (k - 1.0) * p2) / k
-            dp = t * dp + k * p0
-        omt2 = (1.0 - t) * (1.0 + t)
-        # Map to [0, 1]; the mirrored node is 1 - x exactly (Sterbenz).
+            u = 1.0 - t
+            if stage == 1 or it == 101:
+                stage = 2
+            elif math.fabs(dt) <= 1e-15:
+                stage = 1
+        # Weight 2 / ((1 - t^2) P_n'(t)^2) on [-1, 1], halved for [0, 1].
+        # The exact root is t - p/dp (below one ulp of t); since
+        # d log w / dt = -2t / (1 - t^2) at a root, correct w to first
+        # order, which removes an O(n^2 ulp) relative error near t = 1.
+        omt2 = u * (1.0 + t)
+        wi = (1.0 + 2.0 * t * (p / dp) / omt2) / (omt2 * dp * dp)
+        # Map t to [0, 1] and mirror: 1 - xh is exact (Sterbenz), so the
+        # nodes are exactly symmetric about 1/2.
+        xh = 0.5 + 0.5 * t
         if 2 * i + 1 == n:
-            xh = 0.5                       # middle node of odd n
-        else:
-            xh = 0.5 + 0.5 * t
-        # The exact root is t - dt (dt below one ulp of t); since
-        # d log w / dt = -2t / (1 - t^2) there, correct w to first order,
-        # which removes the ~n^2 ulp error of w(t) for roots near +-1.
-        dt = p1 / dp
-        wi = (1.0 + 2.0 * t * dt / omt2) / (omt2 * dp * dp)
+            xh = 0.5     # middle node of odd n (t = 0 up to rounding)
         x[n - 1 - i] = xh
         x[i] = 1.0 - xh
         w[n - 1 - i] = wi

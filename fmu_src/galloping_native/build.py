@@ -26,6 +26,7 @@ import platform
 import re
 import shutil
 import subprocess
+import sys
 import tempfile
 import uuid
 import zipfile
@@ -214,7 +215,7 @@ or C++ master) with no Python environment, no LD_PRELOAD, PYTHONHOME or PYTHONPA
 instance starts in about a millisecond (the pythonfmu FMU: 1 to 5 s)."""
 
 
-def _compile(compiler: str, build: Path, objects, model_file: str, target: Path) -> None:
+def _compile(compiler: str, build: Path, objects, model_file: str, target: Path) -> str:
     import fmpy
 
     headers = Path(fmpy.__file__).resolve().parent / "c-code"
@@ -227,6 +228,7 @@ def _compile(compiler: str, build: Path, objects, model_file: str, target: Path)
     p = subprocess.run(command, capture_output=True, text=True)
     if p.returncode != 0:
         raise NativeBuildError(f"the C compiler failed ({' '.join(command)}):\n{p.stderr}")
+    return p.stderr   # the compiler's warnings (none expected: the tests check)
 
 
 def build_native_fmu(name: str = "GallopingLine", out_dir: Path | str | None = None,
@@ -249,8 +251,8 @@ def build_native_fmu(name: str = "GallopingLine", out_dir: Path | str | None = N
     out_dir.mkdir(parents=True, exist_ok=True)
     target = out_dir / native_file_name(name, modes)
     # the GUID: a digest of the XML and the sources the binary is made of
-    digest = hashlib.sha256(base_model_description(spec, variables, identifier, "")
-                            .split(b'generationDateAndTime="')[0])
+    digest = hashlib.sha256(re.sub(rb'generationDateAndTime="[^"]*"', b"",
+                                   base_model_description(spec, variables, identifier, "")))
     for source in sorted(C_SOURCES.iterdir()):
         digest.update(source.read_bytes())
     digest.update(Path(aot.K.__file__).read_bytes())
@@ -261,7 +263,9 @@ def build_native_fmu(name: str = "GallopingLine", out_dir: Path | str | None = N
         shutil.copy(build / "kernel" / "galloping_kernel.h", build / "galloping_kernel.h")
         (build / "model_table.h").write_text(model_table_header(name, variables, config["n_modes"], guid))
         library = build / f"{identifier}.so"
-        _compile(compiler, build, objects, MODEL_FILES[name], library)
+        warnings = _compile(compiler, build, objects, MODEL_FILES[name], library)
+        if warnings.strip():
+            print(f"C compiler warnings for {identifier}:\n{warnings}", file=sys.stderr)
         xml = complete_model_description(base_model_description(spec, variables, identifier, guid),
                                          variables)
         doc = documentation_html(spec, variables, galloping.__version__, config,
