@@ -523,7 +523,7 @@ def step_in(s, u, h, n_sub, P, minv, kap, c, damp, phiq, wq, xq, sup, aero, prob
     return STATUS_OK
 
 
-# -- the RK4 step size (docs/MODEL.md s.9) ----------------------------------------------
+# -- the RK4 step size (docs/MODEL.md s.4.6) ----------------------------------------------
 #: Divergence limits: a modal displacement beyond LIMIT_DISPLACEMENT_FRACTION * l, or a
 #: torsion coordinate beyond LIMIT_THETA, means the run has left the model's validity.
 LIMIT_DISPLACEMENT_FRACTION = 0.5
@@ -620,7 +620,7 @@ def step_dt_in(s, u, dt, cap, P, minv, kap, c, damp, phiq, wq, xq, sup, aero, pr
                    probe_phi, probe_x, work, out)
 
 
-# -- assembly at initialisation (docs/MODEL.md s.2, s.4-6, s.9) -------------------------
+# -- assembly at initialisation (docs/MODEL.md s.2, s.4-6) -------------------------
 # indices into the raw parameter vector R (the FMU's parameter values, validated):
 # R_N_SCALARS scalars, then the damping ratios xi (3, N) of the v, w and theta modes, then
 # the aerodynamic coefficients (3, 4) of C_y, C_z, C_M
@@ -685,7 +685,7 @@ def assemble_in(R, P, minv, kap, c, damp, phiq, wq, xq, sup, aero, probe_phi, pr
       the probe points and the scalar parameters P (s.6-7);
     - the step-size table: the uncoupled cap and the spectral radius of the Jacobian at
       rest J0 + U J1 + U^2 J2 at STEP_CAP_WIND_SPEEDS, from three central-difference
-      Jacobians (s.9).
+      Jacobians (s.4.6).
     """
     n = kap.shape[0]
     nq = wq.shape[0]
@@ -769,19 +769,31 @@ def assemble_in(R, P, minv, kap, c, damp, phiq, wq, xq, sup, aero, probe_phi, pr
     P[P_SLOPE_B] = -math.sinh(m * g * (l - 2.0 * l) / (2.0 * H))
     P[P_LIMIT_DISP] = LIMIT_DISPLACEMENT_FRACTION * l
     P[P_LIMIT_THETA] = LIMIT_THETA
-    # step-size table (s.9)
+    # step-size table (s.4.6)
+    step_table(R[R_MAX_STEP], P, minv, kap, c, damp, phiq, wq, xq, sup, aero, cap, omega, jac,
+               work[2 * ns_:])
+
+
+@njit(**_JIT)
+def step_table(max_step, P, minv, kap, c, damp, phiq, wq, xq, sup, aero, cap, omega, jac, work):
+    """The step-size table cap (docs/MODEL.md s.4.6) of an assembled model: cap[0] the
+    uncoupled cap min(max_step, 0.25/omega_max) [s], cap[1:] the spectral radius [1/s] of
+    the Jacobian at rest J0 + U J1 + U^2 J2 at STEP_CAP_WIND_SPEEDS, from three
+    central-difference Jacobians of rhs at U = 0, 1, 2 m/s. ``jac`` (4, 6N, 6N) and
+    ``work`` (24N + 3N + N_INPUTS) are scratch."""
+    n = kap.shape[0]
     omega_max = 0.0
     for d in range(3):
         for k in range(n):
             omega_max = max(omega_max, omega[d, k])
-    cap[0] = min(R[R_MAX_STEP], RK4_OMEGA_H_MAX / omega_max)
+    cap[0] = min(max_step, RK4_OMEGA_H_MAX / omega_max)
     ns = 6 * n
-    sp = work[2 * ns_:2 * ns_ + ns]
-    sm = work[2 * ns_ + ns:2 * ns_ + 2 * ns]
-    dp = work[2 * ns_ + 2 * ns:2 * ns_ + 3 * ns]
-    dm = work[2 * ns_ + 3 * ns:2 * ns_ + 4 * ns]
-    f = work[2 * ns_ + 4 * ns:2 * ns_ + 4 * ns + 3 * n]
-    u = work[2 * ns_ + 4 * ns + 3 * n:2 * ns_ + 4 * ns + 3 * n + N_INPUTS]
+    sp = work[0:ns]
+    sm = work[ns:2 * ns]
+    dp = work[2 * ns:3 * ns]
+    dm = work[3 * ns:4 * ns]
+    f = work[4 * ns:4 * ns + 3 * n]
+    u = work[4 * ns + 3 * n:4 * ns + 3 * n + N_INPUTS]
     for i in range(N_INPUTS):
         u[i] = 0.0
     for q in range(3):   # Jacobians at rest at U = 0, 1, 2 m/s

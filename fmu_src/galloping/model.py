@@ -26,7 +26,7 @@ from . import kernel as _constants   # the step-size rule's constants (no compil
 #: The RK4 step h is capped so that h |lambda| <= RK4_OMEGA_H_MAX for every eigenvalue
 #: lambda of the linearisation at rest, uncoupled and coupled, at the current wind speed
 #: (tabulated at STEP_CAP_WIND_SPEEDS), never below MIN_INTERNAL_STEP [s]
-#: (docs/MODEL.md s.9). All are the kernel's, restated here for the package's users.
+#: (docs/MODEL.md s.4.6). All are the kernel's, restated here for the package's users.
 LIMIT_DISPLACEMENT_FRACTION = _constants.LIMIT_DISPLACEMENT_FRACTION
 LIMIT_THETA = _constants.LIMIT_THETA
 RK4_OMEGA_H_MAX = _constants.RK4_OMEGA_H_MAX
@@ -68,6 +68,12 @@ def _wind_speed(inputs) -> float:
     return U if U >= 0.0 and math.isfinite(U) else 0.0
 
 
+def _python(function):
+    """The plain Python function behind a numba dispatcher: the layout functions run as
+    Python (slicing and reshape of numpy arrays), with nothing to compile or load."""
+    return getattr(function, "py_func", function)
+
+
 class ModelDivergedError(RuntimeError):
     """Raised by :meth:`GallopingModel.simulate` when a step fails."""
 
@@ -103,15 +109,15 @@ class GallopingModel:
         N = self.n_modes = int(p.n_modes)
         nq = p.quadrature_points
         self.static: StaticConfiguration = static_configuration(p)
-        # the kernel assembles the model (kernel.assemble, docs/MODEL.md s.2, s.4-6, s.9):
+        # the kernel assembles the model (kernel.assemble, docs/MODEL.md s.2, s.4-6):
         # the same compiled code as the native FMU's set-up
-        packed = np.zeros(K.packed_size(N, nq))
+        packed = np.zeros(_python(K.packed_size)(N, nq))
         packed[K.M_N], packed[K.M_NQ] = N, nq
         K.assemble(self.raw_parameters(p), packed, np.empty((4, 6 * N, 6 * N)),
                    np.empty(K.assemble_work_size(N)))
         (self.P, self.minv, self.kappa, self.c, self.damping, self.phiq, self.wq, self.xq,
-         self.support_integrals, self.aero, self.probe_phi, self.probe_x) = K.pack_views(packed)
-        self._step_cap, omega, self.mass_blocks = K.setup_views(packed)
+         self.support_integrals, self.aero, self.probe_phi, self.probe_x) = _python(K.pack_views)(packed)
+        self._step_cap, omega, self.mass_blocks = _python(K.setup_views)(packed)
         self.omega_v, self.omega_w, self.omega_theta = omega
         self.packed = packed
         k = np.arange(1, N + 1, dtype=float)
