@@ -303,6 +303,7 @@ class GallopingModel:
         self.kernel.step(s, u, 0.0, 0, self.packed, np.empty(self._work.shape[0]),
                          np.empty(len(self.output_names)))
         self.outputs(s, u)
+        self.substeps(0.01, 0.0)   # step_for_master's first call
 
     def step(self, state: np.ndarray, inputs: np.ndarray, dt: float) -> np.ndarray:
         """Pure version of :meth:`advance`: a new state; raises ModelDivergedError."""
