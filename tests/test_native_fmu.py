@@ -382,3 +382,47 @@ def test_libcosim_runs_it_and_gets_fmpys_numbers(native_line_fmu):
     # libcosim counts time in integer nanoseconds: the same steps of 0.05 s
     np.testing.assert_allclose(got, expected, rtol=1e-12)
     assert abs(got[0]) > 1e-3
+
+
+# -- random parameter sets: the same acceptance, messages and numbers ---------------------
+def _random_sets(n, seed):
+    """Parameter sets around the defaults, about half of them outside some range."""
+    rng = np.random.default_rng(seed)
+    scale = {"H": (3e3, 1e5), "l": (20.0, 600.0), "m": (0.5, 10.0), "e_r": (0.0, 0.02),
+             "D": (0.005, 0.08), "theta0": (-3.5, 3.5), "rho_a": (0.0, 2.0), "GJ": (10.0, 500.0),
+             "I": (1e-4, 1e-3), "x_probe": (0.0, 200.0), "r_y1": (-10.0, 2.0), "r_y3": (0.0, 60.0),
+             "r_M1": (-10.0, 2.0), "xi_v1": (-0.01, 0.2), "max_internal_step": (1e-3, 0.02)}
+    for _ in range(n):
+        chosen = rng.choice(list(scale), size=4, replace=False)
+        yield {k: float(rng.uniform(*scale[k])) for k in chosen}
+
+
+def _outcome(path, values, capsys):
+    """('ok', outputs after 40 steps of 0.05 s at U = 8) or ('error', the log): a bad
+    parameter, or a step that diverged."""
+    try:
+        with Slave(path, {"U": 8.0, **values}, logging_on=True) as s:
+            rows = s.run(40, 0.05, MODAL + ["FA_y", "T_B"])
+        capsys.readouterr()
+        return "ok", rows
+    except FMICallException:
+        return "error", capsys.readouterr().out
+
+
+def test_random_parameter_sets_behave_alike_in_both_fmus(line_fmu, native_line_fmu, capsys):
+    accepted = refused = 0
+    for values in _random_sets(40, seed=2026):
+        kind_a, a = _outcome(line_fmu, values, capsys)
+        kind_b, b = _outcome(native_line_fmu, values, capsys)
+        assert kind_a == kind_b, (values, a, b)
+        if kind_a == "ok":
+            accepted += 1
+            assert np.array_equal(a, b), values
+        else:
+            refused += 1
+            # the native message, word for word, in the pythonfmu FMU's log: a refused
+            # parameter, or a step rejected at the same point of both runs
+            key = "fmi2ExitInitializationMode: " if "fmi2ExitInitializationMode: " in b else "rejected: "
+            message = b.split(key, 1)[1].splitlines()[0]
+            assert message in a, (values, a, b)
+    assert accepted >= 10 and refused >= 5, (accepted, refused)
