@@ -21,12 +21,18 @@ START = {"q_v1_start": 0.01, "q_v2_start": 0.01, "q_w1_start": 0.01, "q_w2_start
 MODAL = ["q_v1", "q_v2", "q_w1", "q_w2", "q_theta1", "q_theta2"]
 
 
-def test_fmpy_validate_reports_no_problem(every_fmu):
-    assert validate_fmu(str(every_fmu)) == []
+@pytest.fixture(params=["line_fmu", "tower_fmu", "wind_fmu", "native_line_fmu"])
+def checked_fmu(request):
+    """Every FMU the project builds, the native line FMU included."""
+    return request.getfixturevalue(request.param)
 
 
-def test_fmutool_check_reports_compliant(every_fmu):
-    out = subprocess.run(["fmutool", "-input", str(every_fmu), "-check"],
+def test_fmpy_validate_reports_no_problem(checked_fmu):
+    assert validate_fmu(str(checked_fmu)) == []
+
+
+def test_fmutool_check_reports_compliant(checked_fmu):
+    out = subprocess.run(["fmutool", "-input", str(checked_fmu), "-check"],
                          capture_output=True, text=True, timeout=120)
     text = out.stdout + out.stderr
     assert out.returncode == 0, text

@@ -17,7 +17,6 @@ import pytest
 from fmpy import extract, read_model_description, simulate_fmu
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
-from fmpy.validation import validate_fmu
 
 from exit_helpers import ROOT, compile_c_host, parse_c_host_output, run_c_host_fmus, unzip_fmu
 from galloping import GallopingModel, LineParameters
@@ -77,17 +76,7 @@ def test_model_description_is_the_pythonfmu_fmus_with_its_own_identity(line_fmu,
     assert "GallopingLineNative" in doc and "no libpython" in doc and "<code>FA_y</code>" in doc
 
 
-def test_fmpy_validate_reports_no_problem(native_line_fmu):
-    assert validate_fmu(str(native_line_fmu)) == []
-
-
-def test_fmutool_check_reports_compliant(native_line_fmu):
-    out = subprocess.run(["fmutool", "-input", str(native_line_fmu), "-check"],
-                         capture_output=True, text=True, timeout=120)
-    text = out.stdout + out.stderr
-    assert out.returncode == 0, text
-    assert "seems to be compliant with FMI-2.0" in text, text
-    assert "No semantic error" in text, text
+# fmpy validate and fmutool -check: tests/test_fmu.py runs both on every FMU, this one too
 
 
 # -- the same numbers --------------------------------------------------------------------
