@@ -6,7 +6,7 @@ import pytest
 from scipy.integrate import quad
 from scipy.optimize import brentq
 
-from galloping import LineParameters, static_configuration
+from galloping import GallopingModel, LineParameters, static_configuration
 from galloping.linear import natural_frequencies
 
 TABLE1 = LineParameters(e_r=0.0)
@@ -73,3 +73,13 @@ def test_eccentricity_couples_but_keeps_frequencies_real():
     # the eccentric ice couples torsion to translation
     assert theta1.participation[0] + theta1.participation[1] > 1e-3
     assert all(abs(m.eigenvalue.real) < 1e-6 for m in modes)
+
+
+@pytest.mark.parametrize("g", [5e-324, 1e-12, 1e-3])
+def test_a_vanishing_load_gives_the_parabolas_sag(g):
+    """A tiny g (the fuzzer's 5e-324 underflows m g/(2H) to 0) must not divide by zero: the
+    catenary tends to the parabola, sag m g l^2/(8H)."""
+    p = LineParameters(g=g)
+    sag = static_configuration(p).sag
+    assert sag == pytest.approx(p.m * g * p.l**2 / (8.0 * p.H), rel=1e-9, abs=1e-300)
+    assert GallopingModel(p).internal_step > 0.0

@@ -26,7 +26,10 @@ def gauss_legendre(n: int) -> tuple[np.ndarray, np.ndarray]:
 def catenary_y0(x, H: float, m: float, g: float, l: float):
     """Static profile y0(x) [m], y up (docs/MODEL.md eq. 2)."""
     a = m * g / (2.0 * H)
-    return -(1.0 / a) * np.sinh(a * np.asarray(x)) * np.sinh(a * (l - np.asarray(x)))
+    x = np.asarray(x)
+    if a * l < 1e-6:   # a tiny load (g = 5e-324 underflows a to 0): the parabola, to 1e-13
+        return -a * x * (l - x)
+    return -(1.0 / a) * np.sinh(a * x) * np.sinh(a * (l - x))
 
 
 def catenary_slope(x, H: float, m: float, g: float, l: float):
