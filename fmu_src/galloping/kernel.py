@@ -1,6 +1,14 @@
-"""Compiled kernel: the nonlinear right-hand side, RK4 stepping and the outputs.
+"""Compiled kernel: the set-up of the Galerkin model, the nonlinear right-hand side, RK4
+stepping with its step-size rule, and the outputs.
 
-This is the only place where the equations of motion of docs/MODEL.md s.3-7 are evaluated.
+This is the only place where the equations of docs/MODEL.md s.2-7 are evaluated, for both
+line FMUs: the pythonfmu FMU calls these functions through numba's JIT, and the native
+FMU is these same functions compiled ahead of time (``galloping_native.aot``). That is
+why every function the FMUs reach allocates nothing and raises nothing (the ``*_in``
+variants take their scratch space from the caller) and why the set-up has its own
+eigenvalue and Gauss-Legendre routines: native code has no numpy allocator, no
+exceptions and no LAPACK.
+
 The module is self-contained (numpy, numba and math only) because ``jit.py`` imports it
 from a content-addressed copy in a per-user cache folder, so that numba's on-disk cache
 survives fmpy extracting every FMU into a new temporary folder.
