@@ -62,10 +62,9 @@ def output_names(n_modes: int) -> list[str]:
 
 
 def _wind_speed(inputs) -> float:
-    """U [m/s] of an input vector for the step cap (0 when not a finite value >= 0: the
-    kernel then refuses the step anyway)."""
-    U = float(inputs[0])
-    return U if U >= 0.0 and math.isfinite(U) else 0.0
+    """U [m/s] of an input vector for the step cap (kernel.cap_wind_speed: 0 when not a
+    finite value >= 0; the kernel then refuses the step anyway)."""
+    return _constants.cap_wind_speed.py_func(float(inputs[0]))
 
 
 def _python(function):
@@ -128,7 +127,6 @@ class GallopingModel:
         self.coordinate_names = coordinate_names(N)
         self.output_names = output_names(N)
         self._work = np.empty(K.step_work_size(N))   # step_for_master's scratch
-        self._master_dt, self._master_U, self._master_substeps = None, None, None   # step_for_master's cache
         self._rhs_args = (self.P, self.minv, self.kappa, self.c, self.damping, self.phiq,
                           self.wq, self.xq, self.support_integrals, self.aero)
         self._out_args = self._rhs_args + (self.probe_phi, self.probe_x)
@@ -224,22 +222,15 @@ class GallopingModel:
 
     def step_for_master(self, state: np.ndarray, inputs: np.ndarray, dt: float,
                         out: np.ndarray) -> int:
-        """One co-simulation step in one compiled call (the FMU's ``do_step``); dt > 0.
+        """One co-simulation step in one compiled call (the FMU's ``do_step``; the native
+        FMU's ``gl_step`` is the same kernel.step_dt); dt > 0.
 
-        Returns 3 and changes nothing when an input is not finite or U < 0. Otherwise
-        advances ``state`` in place exactly as :meth:`advance` and returns its status:
-        0 with ``out`` filled as by :meth:`outputs`, or 1 or 2 with ``state`` restored
-        to its value before the step.
+        Returns 3 and changes nothing when an input is out of its range, 4 when the step
+        needs more than MAX_SUBSTEPS sub-steps. Otherwise advances ``state`` in place
+        exactly as :meth:`advance` and returns its status: 0 with ``out`` filled as by
+        :meth:`outputs`, or 1 or 2 with ``state`` restored to its value before the step.
         """
-        U = inputs[0]
-        if dt != self._master_dt or U != self._master_U:   # masters mostly repeat them
-            self._master_substeps = self.substeps(dt, _wind_speed(inputs))
-            self._master_dt, self._master_U = dt, U
-        n, h = self._master_substeps
-        if n > MAX_SUBSTEPS:   # a bad input is the first reason, as in the kernel's step
-            bad = self.input_violation(inputs) is not None
-            return self.kernel.STATUS_BAD_INPUT if bad else STATUS_TOO_MANY_SUBSTEPS
-        return self.kernel.step(state, inputs, h, n, self.packed, self._work, out)
+        return self.kernel.step_dt(state, inputs, dt, self.packed, self._work, out)
 
     def inputs_ok(self, inputs) -> bool:
         """True when every input is in its range: the kernel's own compiled check
@@ -300,10 +291,10 @@ class GallopingModel:
         first step is not slow; changes nothing."""
         s, u = np.zeros(self.n_states), self.inputs()
         self.kernel.advance(s, u, 0.0, 0, *self._rhs_args)
-        self.kernel.step(s, u, 0.0, 0, self.packed, np.empty(self._work.shape[0]),
-                         np.empty(len(self.output_names)))
         self.outputs(s, u)
-        self.substeps(0.01, 0.0)   # step_for_master's first call
+        self.kernel.step_dt(s, u, 0.0, self.packed, np.empty(self._work.shape[0]),
+                            np.empty(len(self.output_names)))   # step_for_master's
+        self.substeps(0.01, 0.0)
 
     def step(self, state: np.ndarray, inputs: np.ndarray, dt: float) -> np.ndarray:
         """Pure version of :meth:`advance`: a new state; raises ModelDivergedError."""
