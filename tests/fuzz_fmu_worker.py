@@ -365,10 +365,10 @@ def check_step_refusal(host, kind, current, point, h, on_time, time, status, mes
     joined = "\n".join(texts)
     if "internal error" in joined:
         fail("doStep refused with an internal error instead of naming the input", messages)
-    if f"communication step size = {h!r}: must be" in joined:
+    if f"communication step size = {h!r} s: must be" in joined:
         return "step size"          # names it, its value and the range
     if not h > 0:
-        fail(f"no message 'communication step size = {h!r}: must be ...'", messages)
+        fail(f"no message 'communication step size = {h!r} s: must be ...'", messages)
     if not on_time:
         want = f"currentCommunicationPoint = {point!r} s: must be the current time"
         if want not in joined:

@@ -267,7 +267,7 @@ def test_calls_the_standard_forbids_are_fmi2error(native_line_fmu, capsys):
             (lambda: s.fmu.setReal([s.vr["H"]], [20000.0]), "H is a fixed parameter"),
             (lambda: s.fmu.setReal([s.vr["q_v1"]], [0.0]), "q_v1 is an output"),
             (lambda: s.fmu.doStep(1.0, 0.05), "currentCommunicationPoint = 1"),
-            (lambda: s.fmu.doStep(s.time, -0.05), "communicationStepSize = -0.05"),
+            (lambda: s.fmu.doStep(s.time, -0.05), "communication step size = -0.05"),
             (lambda: s.fmu.getReal([10_000]), "value reference 10000"),
             (lambda: s.fmu.enterInitializationMode(), "not allowed in the state 'stepping'"),
         ]:

@@ -15,7 +15,7 @@ BAD = [
     ("H", float("nan"), "must be finite"), ("rho_a", float("inf"), "must be finite"),
     ("rho_a", -1.0, "must be in [0, 10]"), ("e_r", 0.02, "must be in [0, "),
     ("theta0", 4.0, "must be in [-pi, pi]"), ("n_quad", 3, "must be in [4, 4096]"),
-    ("n_modes", 0, "must be in [1, 64]"), ("x_probe", -1.0, "must be in [0, l]"),
+    ("n_modes", 0, "must be in [1, 64]"), ("x_probe", -1.0, "must be >= 0"),  # its table range first
     ("x_probe", 200.0, "must be in [0, l]"), ("max_internal_step", 0.0, "must be in (0, 10]"),
     ("R_c", -0.01, "must be in [0, 1]"), ("r_y1", float("nan"), "must be finite"),
     # upper bounds (huge but finite values overflowed the model) and non-numbers

@@ -6,6 +6,7 @@ model over a compiled kernel (``GallopingModel``), linear analysis (natural freq
 aeroelastic eigenvalues, galloping onset) and aerodynamic coefficient fitting.
 """
 from .parameters import AeroCoefficients, LineParameters, ParameterError
+from . import rules, line_rules  # noqa: F401  (the validity rules, also generated into C)
 from .static import StaticConfiguration, static_configuration, static_support_forces
 from .model import (INPUT_NAMES, GallopingModel, ModelDivergedError, SimulationResult,
                     amplitudes, coordinate_names, limit_cycle_amplitude, output_names)

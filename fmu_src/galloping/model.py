@@ -33,9 +33,8 @@ RK4_OMEGA_H_MAX = _constants.RK4_OMEGA_H_MAX
 MIN_INTERNAL_STEP = _constants.MIN_INTERNAL_STEP
 STEP_CAP_WIND_SPEEDS = _constants.STEP_CAP_WIND_SPEEDS
 
-INPUT_NAMES = ("U", "uA", "vA", "wA", "uB", "vB", "wB",
-               "vA_dot", "wA_dot", "vB_dot", "wB_dot",
-               "vA_ddot", "wA_ddot", "vB_ddot", "wB_ddot")
+from .line_rules import INPUT_NAMES, INPUT_RULES, MESSAGES, NAMED_COORDINATES  # noqa: E402
+from .line_rules import coordinate_names  # noqa: E402,F401  (state order; re-exported)
 
 #: Most RK4 sub-steps in one call of advance() or step_for_master() (tens of seconds of
 #: CPU at N = 2): a longer step is refused with STATUS_TOO_MANY_SUBSTEPS, not run for hours.
@@ -48,9 +47,25 @@ STATUS_TEXT = {0: "ok", 1: "the state is no longer finite",
                STATUS_TOO_MANY_SUBSTEPS: f"the step needs more than {MAX_SUBSTEPS} RK4 sub-steps"}
 
 
-def coordinate_names(n_modes: int) -> list[str]:
-    """q_v1..q_vN, q_w1..q_wN, q_theta1..q_thetaN (the order of the state vector)."""
-    return [f"q_{d}{k}" for d in ("v", "w", "theta") for k in range(1, n_modes + 1)]
+#: The scalars of the kernel's raw parameter vector: (kernel.R_* index, LineParameters
+#: field = FMU variable); the one statement of that layout (the native FMU's packing code
+#: is generated from it, galloping_native.codegen).
+RAW_SCALARS = tuple((getattr(_constants, index), name) for index, name in (
+    ("R_H", "H"), ("R_L", "l"), ("R_M", "m"), ("R_E", "E"), ("R_A", "A"), ("R_GJ", "GJ"),
+    ("R_I", "I"), ("R_THETA0", "theta0"), ("R_RHO", "rho_a"), ("R_G", "g"), ("R_D", "D"),
+    ("R_RC", "R_c"), ("R_ER", "e_r"), ("R_X_PROBE", "x_probe"), ("R_MAX_STEP", "max_internal_step")))
+if sorted(i for i, _ in RAW_SCALARS) != list(range(_constants.R_N_SCALARS)):
+    raise RuntimeError("RAW_SCALARS does not cover the kernel's R_ scalars 0..R_N_SCALARS-1")
+
+
+def raw_parameter_names(n_modes: int) -> list[str]:
+    """The FMU variable behind each entry of the raw parameter vector, in order: the
+    scalars, xi_v1..xi_vN, xi_w1.., xi_theta1.., then r_y0..r_M3."""
+    names = [""] * _constants.R_N_SCALARS
+    for index, name in RAW_SCALARS:
+        names[index] = name
+    return (names + [f"xi_{d}{k}" for d in ("v", "w", "theta") for k in range(1, n_modes + 1)]
+            + [f"r_{c}{i}" for c in "yzM" for i in range(4)])
 
 
 def output_names(n_modes: int) -> list[str]:
@@ -139,21 +154,15 @@ class GallopingModel:
     @staticmethod
     def raw_parameters(p: LineParameters) -> np.ndarray:
         """The kernel's raw parameter vector (kernel.R_*) of validated parameters p: the
-        scalars, the damping ratios (3, N) and the aerodynamic coefficients (3, 4)."""
-        layout = _constants   # the kernel's R_* indices (no compiled call)
+        scalars (:data:`RAW_SCALARS`), the damping ratios (3, N) and the aerodynamic
+        coefficients (3, 4): :func:`raw_parameter_names` in order."""
+        R = np.zeros(_constants.R_N_SCALARS + 3 * int(p.n_modes) + 12)
+        for index, name in RAW_SCALARS:
+            R[index] = p.R_c_effective if name == "R_c" else getattr(p, name)
         N = int(p.n_modes)
-        R = np.zeros(layout.R_N_SCALARS + 3 * N + 12)
-        for index, value in ((layout.R_H, p.H), (layout.R_L, p.l), (layout.R_M, p.m),
-                             (layout.R_E, p.E), (layout.R_A, p.A), (layout.R_GJ, p.GJ),
-                             (layout.R_I, p.I), (layout.R_THETA0, p.theta0),
-                             (layout.R_RHO, p.rho_a), (layout.R_G, p.g), (layout.R_D, p.D),
-                             (layout.R_RC, p.R_c_effective), (layout.R_ER, p.e_r),
-                             (layout.R_X_PROBE, p.x_probe),
-                             (layout.R_MAX_STEP, p.max_internal_step)):
-            R[index] = value
-        R[layout.R_N_SCALARS:layout.R_N_SCALARS + 3 * N] = [
+        R[_constants.R_N_SCALARS:_constants.R_N_SCALARS + 3 * N] = [
             p.damping_ratio(d, j) for d in ("v", "w", "theta") for j in range(1, N + 1)]
-        R[layout.R_N_SCALARS + 3 * N:] = np.ravel(p.aero.as_rows())
+        R[_constants.R_N_SCALARS + 3 * N:] = np.ravel(p.aero.as_rows())
         return R
 
     # -- vectors ----------------------------------------------------------------------
@@ -238,24 +247,14 @@ class GallopingModel:
         return bool(self.kernel.input_ok(inputs, self.P[self.kernel.P_LIMIT_DISP]))
 
     def input_violation(self, inputs) -> str | None:
-        """None when the inputs are in their ranges (kernel.input_ok), else the first bad
-        one in words: ``input vA = 1e+300 m: must be in [-62.94, 62.94] m (|support
-        displacement| <= l/2)``."""
-        K = self.kernel
-        limit = float(self.P[K.P_LIMIT_DISP])
-        for i, (name, value) in enumerate(zip(INPUT_NAMES, (float(x) for x in inputs))):
-            if i == K.IN_U:
-                bound, rule = (0.0, K.INPUT_U_MAX), "m/s (wind toward +z; the ice on the windward side)"
-            elif i <= K.IN_WB:
-                bound, rule = (-limit, limit), "m (|support displacement| <= l/2)"
-            elif i <= K.IN_WB_T:
-                bound, rule = (-K.INPUT_RATE_MAX, K.INPUT_RATE_MAX), "m/s"
-            else:
-                bound, rule = (-K.INPUT_ACCELERATION_MAX, K.INPUT_ACCELERATION_MAX), "m/s^2"
-            if not math.isfinite(value):
-                return f"input {name} = {value!r}: must be finite"
-            if not bound[0] <= value <= bound[1]:
-                return f"input {name} = {value!r}: must be in [{bound[0]:g}, {bound[1]:g}] {rule}"
+        """None when the inputs are in their ranges, else the first bad one in words
+        (``galloping.line_rules.INPUT_RULES``): ``input vA = 1e+300: must be in [-62.94,
+        62.94] m (|support displacement| <= l/2)``."""
+        values = {"l": self.params.l, **dict(zip(INPUT_NAMES, (float(x) for x in inputs)))}
+        for rule in INPUT_RULES:
+            text = rule.message(values)
+            if text is not None:
+                return text
         return None
 
     def divergence_report(self, state: np.ndarray, inputs: np.ndarray, dt: float) -> str:
@@ -263,28 +262,58 @@ class GallopingModel:
         the step is re-run on a copy, sub-step by sub-step, to the failing one, and the
         coordinates that are not finite or beyond the limits are named with their values,
         e.g. ``after 0.005 s of the step: q_v1 = 71.3 m (limit |q_v1| <= 62.94 m)``."""
+        s, elapsed, failed = self._replay(state, inputs, dt)
+        if not failed:
+            return "the step does not fail when repeated"
+        return f"after {elapsed:.6g} s of the step: " + self._failing_coordinates(s)
+
+    def _replay(self, state, inputs, dt: float) -> tuple[np.ndarray, float, bool]:
+        """A refused step of dt [s] re-run on a copy of ``state``, sub-step by sub-step, to
+        the first that fails: (the state there, the time into the step [s], whether one
+        failed)."""
         s = np.array(state, dtype=float)
         n, h = self.substeps(dt, _wind_speed(inputs))
-        N, limit_q = self.n_modes, self.P[self.kernel.P_LIMIT_DISP]
         for i in range(n):
             if self.kernel.advance(s, inputs, h, 1, *self._rhs_args):
-                break
-        else:
-            return "the step does not fail when repeated"
+                return s, (i + 1) * h, True
+        return s, n * h, False
+
+    def _failing_coordinates(self, s: np.ndarray) -> str:
+        """The coordinates of state ``s`` that are not finite or beyond the limits, in words
+        (line_rules.MESSAGES; at most NAMED_COORDINATES, then 'and N more')."""
+        N, limit_q = self.n_modes, float(self.P[self.kernel.P_LIMIT_DISP])
         names = self.coordinate_names + [f"d{c}/dt" for c in self.coordinate_names]
         found = []
         for k, (name, value) in enumerate(zip(names, s.tolist())):
             unit = "rad" if N * 2 <= k % (3 * N) else "m"
-            unit += "/s" if k >= 3 * N else ""
             if not math.isfinite(value):
-                found.append(f"{name} = {value!r} {unit}")
-            elif k < 2 * N and abs(value) > limit_q:
-                found.append(f"{name} = {value:.6g} m (limit |{name}| <= {limit_q:.6g} m)")
-            elif 2 * N <= k < 3 * N and abs(value) > LIMIT_THETA:
-                found.append(f"{name} = {value:.6g} rad (limit |{name}| <= {LIMIT_THETA:.6g} rad)")
-        if len(found) > 4:
-            found = found[:4] + [f"and {len(found) - 4} more"]
-        return f"after {(i + 1) * h:.6g} s of the step: " + (", ".join(found) or "no coordinate named")
+                found.append(MESSAGES["coordinate_not_finite"].format(
+                    name=name, value=value, unit=unit + ("/s" if k >= 3 * N else "")))
+            elif k < 3 * N and abs(value) > (limit_q if k < 2 * N else LIMIT_THETA):
+                found.append(MESSAGES["coordinate_beyond"].format(
+                    name=name, value=value, unit=unit, limit=limit_q if k < 2 * N else LIMIT_THETA))
+        if len(found) > NAMED_COORDINATES:
+            more = MESSAGES["more_coordinates"].format(more=len(found) - NAMED_COORDINATES)
+            found = found[:NAMED_COORDINATES] + [more]
+        return ", ".join(found) or MESSAGES["no_coordinate"]
+
+    def refusal(self, status: int, state: np.ndarray, inputs: np.ndarray, dt: float) -> str:
+        """Why a step of dt [s] from ``state`` was refused with kernel ``status`` (the state is
+        unchanged): the first bad input, the sub-step count, or the failing coordinates."""
+        K = self.kernel
+        if status == K.STATUS_BAD_INPUT:
+            return self.input_violation(inputs) or "an input is out of its range"
+        U = _wind_speed(inputs)
+        if status == STATUS_TOO_MANY_SUBSTEPS:
+            h = self.internal_step_at(U)
+            return MESSAGES["too_many_substeps"].format(dt=dt, max_substeps=MAX_SUBSTEPS, h=h,
+                                                        largest=MAX_SUBSTEPS * h)
+        s, elapsed, _ = self._replay(state, inputs, dt)
+        note = (MESSAGES["below_step_floor"].format(U=float(inputs[0]), min_step=MIN_INTERNAL_STEP)
+                if self.below_step_floor(U) else "")
+        return MESSAGES["diverged"].format(
+            dt=dt, status=STATUS_TEXT[status], elapsed=elapsed, found=self._failing_coordinates(s),
+            limit_q=float(self.P[K.P_LIMIT_DISP]), limit_theta=LIMIT_THETA, note=note)
 
     def warm_up(self) -> None:
         """Load the compiled calls from numba's cache (or compile them) now, so that the

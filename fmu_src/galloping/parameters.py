@@ -156,10 +156,12 @@ class LineParameters:
 
     # -- checks ---------------------------------------------------------------------
     def validate(self) -> "LineParameters":
-        """Check every field against :data:`LINE_RANGES` (and the two ranges that depend
-        on other fields: ``e_r < sqrt(I/m)``, ``x_probe <= l``); raise ParameterError
-        naming the first bad one. Returns self so that ``LineParameters(...).validate()``
-        can be chained."""
+        """Check every field against :data:`LINE_RANGES` and the aerodynamic coefficients
+        against :data:`AERO_RANGE`, then the rules that depend on other fields
+        (``galloping.line_rules.PARAMETER_RULES``: ``e_r < sqrt(I/m)``, ``x_probe <= l``,
+        the shallow-cable bound on ``H``, which warns with :class:`ShallowCableWarning`
+        before it refuses); raise ParameterError naming the first bad one. Returns self so
+        that ``LineParameters(...).validate()`` can be chained."""
         for name, allowed in LINE_RANGES.items():
             if name in ("xi_v", "xi_w", "xi_theta"):
                 values = getattr(self, name)
@@ -171,49 +173,27 @@ class LineParameters:
                     raise ParameterError(name, values, "needs at least one damping ratio")
                 for k, xi in enumerate(values, start=1):
                     allowed.check(f"{name}{k}", xi)
-            elif (name in _OPTIONAL and getattr(self, name) is None) or name in _DEPENDENT_RANGES:
-                continue
-            else:
+            elif not (name in _OPTIONAL and getattr(self, name) is None):
                 allowed.check(name, getattr(self, name))
-        require_finite("e_r", self.e_r, LINE_RANGES["e_r"].meaning)
-        e_max = math.sqrt(self.I / self.m)
-        if not 0.0 <= self.e_r < e_max:
-            raise ParameterError(
-                "e_r", self.e_r,
-                f"must be in [0, {e_max:.6g}) m = [0, sqrt(I/m)) so that the mass matrix "
-                "stays positive definite", "eccentricity of the iced section")
-        require_finite("x_probe", self.x_probe, LINE_RANGES["x_probe"].meaning)
-        if not 0.0 <= self.x_probe <= self.l:
-            raise ParameterError("x_probe", self.x_probe, f"must be in [0, l] = [0, {self.l}] m",
-                                 "probe position along the span")
         for name, value in zip((f.name for f in fields(AeroCoefficients)),
                                (getattr(self.aero, f.name) for f in fields(AeroCoefficients))):
             AERO_RANGE.check(name, value)
-        self._check_shallow_cable()
+        from .line_rules import PARAMETER_RULES   # (it imports this module's constants)
+        check_rules(PARAMETER_RULES, {f.name: getattr(self, f.name) for f in fields(self)
+                                      if f.name in _RULE_FIELDS}, ShallowCableWarning)
         return self
 
-    def _check_shallow_cable(self) -> None:
-        """The shallow-cable model (docs/MODEL.md s.2) assumes y0_x^2 << 1: reject
-        H when the end slope squared exceeds SHALLOW_CABLE_SLOPE2_MAX, warn (ShallowCableWarning)
-        above SHALLOW_CABLE_SLOPE2_WARN; both messages give the measure and the bound on H."""
-        try:
-            slope2 = self.end_slope_squared
-        except OverflowError:
-            slope2 = math.inf
-        if slope2 <= SHALLOW_CABLE_SLOPE2_WARN:
-            return
-        limit = SHALLOW_CABLE_SLOPE2_MAX if slope2 > SHALLOW_CABLE_SLOPE2_MAX else SHALLOW_CABLE_SLOPE2_WARN
-        H_needed = self.m * self.g * self.l / (2.0 * math.asinh(math.sqrt(limit)))
-        text = (f"the catenary's end slope squared y0_x^2 = sinh(m g l/(2H))^2 = {slope2:.3g} "
-                f"with m = {self.m:g} kg/m, g = {self.g:g} m/s^2, l = {self.l:g} m; the shallow-cable "
-                f"model (docs/MODEL.md s.2) needs y0_x^2 << 1")
-        if slope2 > SHALLOW_CABLE_SLOPE2_MAX:
-            raise ParameterError(
-                "H", self.H, f"must be >= {H_needed:.6g} N so that y0_x^2 <= "
-                f"{SHALLOW_CABLE_SLOPE2_MAX:g}: {text}", "horizontal static tension [N]")
-        warnings.warn(ShallowCableWarning(
-            f"H = {self.H!r} N: {text}; above {SHALLOW_CABLE_SLOPE2_WARN:g} (H < {H_needed:.6g} N) "
-            "its sag terms lose accuracy"), stacklevel=3)
+
+def check_rules(rules, values, warning_class=UserWarning) -> None:
+    """Check ``rules`` (galloping.rules.Rule) in order on ``values`` (name -> value): raise
+    ParameterError with the first refusal's words, warn (``warning_class``) for the others."""
+    for rule in rules:
+        words = rule.violation(values)
+        if words is None:
+            continue
+        if rule.refuses(values):
+            raise ParameterError(rule.name, values[rule.name], words, rule.meaning)
+        warnings.warn(warning_class(words), stacklevel=3)
 
 
 @dataclass(frozen=True)
@@ -255,7 +235,8 @@ class Range:
             raise ParameterError(name, value, self.rule(), self.meaning)
 
 
-_DEPENDENT_RANGES = ("e_r", "x_probe")
+#: The fields the dependent rules (galloping.line_rules) read.
+_RULE_FIELDS = ("H", "l", "m", "g", "I", "e_r", "x_probe")
 _OPTIONAL = ("R_c", "n_quad")   # None: derived from other fields (R_c_effective, quadrature_points)
 
 #: Shallow-cable validity (docs/MODEL.md s.2): the end slope squared y0_x^2 above which

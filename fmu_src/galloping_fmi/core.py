@@ -48,6 +48,7 @@ from pythonfmu import (Boolean, DefaultExperiment, Fmi2Causality, Fmi2Slave, Fmi
                        Integer, Real, String)
 from pythonfmu.enums import Fmi2Status
 
+from . import contract
 from .pythonfmu_workarounds import carried, exit_guard
 from .pythonfmu_workarounds.fatal import fatal_on_error
 from .variables import Variable
@@ -55,13 +56,9 @@ from .variables import Variable
 #: Written by the build into resources/ (e.g. {"n_modes": 4}); absent in development.
 BUILD_CONFIG = "galloping_fmu.json"
 
-#: Relative tolerance on "the step starts at the current time" (FMI 2.0: a step starts at
-#: the end of the previous one); masters that add up step sizes differ by rounding only.
-TIME_TOLERANCE = 1e-9
-
-#: Largest communication step [s] (about 32 years): beyond it the phases of the models'
-#: oscillators (omega dt) lose every digit, and step sizes like 1e300 s overflow them.
-MAX_STEP_SIZE = 1e9
+#: The core's step rules and messages (``contract``: one source for both cores).
+TIME_TOLERANCE = contract.TIME_TOLERANCE
+MAX_STEP_SIZE = contract.MAX_STEP_SIZE
 
 _CAUSALITY = {"input": Fmi2Causality.input, "output": Fmi2Causality.output,
               "parameter": Fmi2Causality.parameter}
@@ -156,6 +153,10 @@ class CoreSlave(Fmi2Slave):
         spec = self.spec
         self.modelName = spec.name
         self.physics = self._physics_package()
+        rules = self.physics.rules
+        self._step_size_ok = rules.function(contract.STEP_SIZE_OK, ("h",), contract.CONSTANTS)
+        self._step_starts_now = rules.function(contract.STEP_STARTS_NOW, ("t_call", "t_fmu", "h"),
+                                               contract.CONSTANTS)
         self.version = self.physics.__version__
         self.description = spec.description
         start, stop, step = spec.default_experiment
@@ -315,8 +316,16 @@ class CoreSlave(Fmi2Slave):
         except Exception:  # invalid so far: exitInitializationMode reports it, by name
             return
 
+    def _check_table(self):
+        """Each parameter against its table range (``Variable.allowed``), in table order:
+        the same check, in the same order, as the native core's (fmi2_core.c)."""
+        for v in self.variables:
+            if v.causality == "parameter" and v.allowed is not None:
+                v.allowed.check(v.name, self.value(v.name))
+
     def _make_model(self):
         try:
+            self._check_table()
             self.model = self.create_model()
         except self.physics.ParameterError as err:
             self.log(f"{self.spec.name}: invalid parameter {err}", status=Fmi2Status.error)
@@ -331,16 +340,16 @@ class CoreSlave(Fmi2Slave):
 
     def do_step(self, current_time: float, step_size: float) -> bool:
         try:
-            if not 0.0 < step_size <= MAX_STEP_SIZE:
-                return self._reject(f"communication step size = {step_size!r}: must be in "
-                                    f"(0, {MAX_STEP_SIZE:g}] s")
+            if not self._step_size_ok(step_size):
+                return self._reject(contract.MESSAGES["step_size"].format(
+                    h=step_size, **contract.CONSTANTS))
             if not self.initialized:
                 return self._reject("doStep before exitInitializationMode: not initialised")
             if self.terminated:
                 return self._reject("doStep after fmi2Terminate: the simulation was terminated")
-            if abs(current_time - self.time) > TIME_TOLERANCE * max(1.0, abs(self.time), step_size):
-                return self._reject(f"currentCommunicationPoint = {current_time!r} s: must be the "
-                                    f"current time {self.time!r} s (restore a state to go back)")
+            if not self._step_starts_now(current_time, self.time, step_size):
+                return self._reject(contract.MESSAGES["step_not_now"].format(
+                    t_call=current_time, t_fmu=self.time))
             message = self.advance(current_time, step_size)
             if message is not None:
                 return self._reject(message)

@@ -7,6 +7,7 @@ state and the status mapping are the core's (``core.py``).
 """
 from __future__ import annotations
 
+import dataclasses
 import warnings
 
 import numpy as np
@@ -82,17 +83,15 @@ def line_variables(physics, config: dict, start_amplitude: float = 0.01) -> list
         ("e_r", "m", "Eccentricity of the iced mass centre (calibrated default; < sqrt(I/m))"),
     ]
     for name, unit, text in par:
-        add(Variable(name, "parameter", unit, text, float(getattr(p, name)), minimum=low(name),
-                     maximum=ranges[name].maximum))
+        add(Variable(name, "parameter", unit, text, float(getattr(p, name)), allowed=ranges[name]))
     add(Variable("R_c", "parameter", "m", "Aerodynamic arm of the torsional rate in the relative "
                  "wind (default D/2: follows D unless R_c itself is set)", float(p.R_c_effective),
-                 minimum=low("R_c"), maximum=ranges["R_c"].maximum))
+                 allowed=ranges["R_c"]))
     for d, word in (("v", "in-plane"), ("w", "out-of-plane"), ("theta", "torsional")):
         for k in range(1, max(2, N) + 1):
             extra = " (unused: this FMU has 1 mode per direction)" if k > N else ""
             add(Variable(f"xi_{d}{k}", "parameter", "1", f"Modal damping ratio of {word} mode {k}{extra}",
-                         p.damping_ratio(d, k), minimum=low(f"xi_{d}"),
-                         maximum=ranges[f"xi_{d}"].maximum))
+                         p.damping_ratio(d, k), allowed=ranges[f"xi_{d}"]))
     units = ("1", "1/rad", "1/rad2", "1/rad3")
     for c, word in (("y", "C_y (in-plane force)"), ("z", "C_z (out-of-plane force)"),
                     ("M", "C_M (moment)")):
@@ -100,20 +99,17 @@ def line_variables(physics, config: dict, start_amplitude: float = 0.01) -> list
             add(Variable(f"r_{c}{i}", "parameter", units[i],
                          f"Coefficient of alpha^{i} in {word}; calibrated default, see documentation",
                          float(getattr(p.aero, f"r_{c}{i}")),
-                         minimum=physics.parameters.AERO_RANGE.minimum,
-                         maximum=physics.parameters.AERO_RANGE.maximum))
+                         allowed=physics.parameters.AERO_RANGE))
     add(Variable("x_probe", "parameter", "m", "Position of the probe outputs along the span (0..l)",
-                 float(p.x_probe), minimum=low("x_probe")))
+                 float(p.x_probe), allowed=ranges["x_probe"]))
     add(Variable("n_quad", "parameter", None, "Gauss-Legendre points of the aerodynamic integrals "
                  f"(>= {low('n_quad')}; default max(16, 6 N) = {p.quadrature_points} for N = {N})",
-                 p.quadrature_points, kind="Integer", minimum=low("n_quad"),
-                 maximum=ranges["n_quad"].maximum))
+                 p.quadrature_points, kind="Integer", allowed=ranges["n_quad"]))
     add(Variable("max_internal_step", "parameter", "s", "Largest internal RK4 step (also capped at "
                  "0.25/lambda_max, the largest eigenvalue magnitude of the coupled linearisation at the "
                  "current wind speed); "
                  "each communication step is cut into equal sub-steps",
-                 float(p.max_internal_step), minimum=low("max_internal_step"),
-                 maximum=ranges["max_internal_step"].maximum))
+                 float(p.max_internal_step), allowed=ranges["max_internal_step"]))
     for d, unit in (("v", "m"), ("w", "m"), ("theta", "rad")):
         for k in range(1, N + 1):
             start = start_amplitude if d in ("v", "w") and k <= 2 else 0.0
@@ -141,9 +137,9 @@ class GallopingLineAdapter(CoreSlave):
         nd = max(2, N)
         aero = self.physics.AeroCoefficients(**{f"r_{c}{i}": val(f"r_{c}{i}")
                                                 for c in "yzM" for i in range(4)})
-        scalars = ("H", "l", "m", "E", "A", "GJ", "I", "theta0", "rho_a", "g", "D", "e_r",
-                   "R_c", "n_quad", "x_probe", "max_internal_step")
-        values = {name: val(name) for name in scalars}
+        fields = {f.name for f in dataclasses.fields(self.physics.LineParameters)}
+        values = {v.name: val(v.name) for v in self.variables
+                  if v.causality == "parameter" and v.name in fields}   # the scalar ones
         if not self.was_set("R_c"):
             values["R_c"] = None   # follows D (D/2) unless the importer set it
         return self.physics.LineParameters(
@@ -155,16 +151,12 @@ class GallopingLineAdapter(CoreSlave):
 
     def _initial_state(self) -> np.ndarray:
         """From the q_*_start parameters; ParameterError for a value that is not finite or
-        beyond the model's limits (|q_v|, |q_w| <= l/2, |q_theta| <= 20 pi)."""
+        beyond the model's limits (galloping.line_rules.initial_value_rules)."""
         names = self.physics.coordinate_names(self.n_modes)
-        limit_q = self.physics.model.LIMIT_DISPLACEMENT_FRACTION * self.model.params.l
-        for n in names:
-            value = self.value(f"{n}_start")
-            limit = self.physics.model.LIMIT_THETA if n.startswith("q_theta") else limit_q
-            unit = "rad" if n.startswith("q_theta") else "m"
-            self.physics.parameters.Range(-limit, limit, meaning=f"initial value of {n} [{unit}]").check(
-                f"{n}_start", value)
-        return self.model.initial_state({n: self.value(f"{n}_start") for n in names})
+        values = {"l": self.model.params.l, **{f"{n}_start": self.value(f"{n}_start") for n in names}}
+        self.physics.parameters.check_rules(self.physics.line_rules.initial_value_rules(self.n_modes),
+                                            values)
+        return self.model.initial_state({n: values[f"{n}_start"] for n in names})
 
     def create_model(self):
         with warnings.catch_warnings(record=True) as caught:
@@ -195,26 +187,7 @@ class GallopingLineAdapter(CoreSlave):
         # hot path: a single compiled call checks the inputs, advances, rolls back on
         # failure and writes the outputs (GallopingModel.step_for_master)
         status = self.model.step_for_master(self.state, self.inputs, step, self.outputs)
-        return self._refusal(status, step) if status else None
-
-    def _refusal(self, status: int, step: float) -> str:
-        """Why the kernel did not take the step (the state is unchanged)."""
-        if status == self.model.kernel.STATUS_BAD_INPUT:
-            return self.model.input_violation(self.inputs) or "an input is out of its range"
-        if status == self.physics.model.STATUS_TOO_MANY_SUBSTEPS:
-            n, h = self.model.substeps(step, self.physics.model._wind_speed(self.inputs))
-            return (f"communication step size = {step!r} s: needs {n} RK4 sub-steps of <= "
-                    f"{h:.3g} s, more than {self.physics.model.MAX_SUBSTEPS}; use a step of at "
-                    f"most {self.physics.model.MAX_SUBSTEPS * h:.6g} s")
-        return (f"step of {step:.6g} s rejected: {self.physics.model.STATUS_TEXT[status]} "
-                f"({self.model.divergence_report(self.state, self.inputs, step)}; limits "
-                f"|q_v|, |q_w| <= {self.model.P[self.model.kernel.P_LIMIT_DISP]:.6g} m, "
-                f"|q_theta| <= {self.physics.model.LIMIT_THETA:.6g} rad); "
-                "the state is kept at the last good point"
-                + (f"; the coupled eigenvalues at U = {float(self.inputs[0]):g} m/s ask for an "
-                   f"RK4 step below {self.physics.model.MIN_INTERNAL_STEP:g} s, the floor used "
-                   "(aerodynamic coefficients or e_r near sqrt(I/m) too large?)"
-                   if self.model.below_step_floor(float(self.inputs[0])) else ""))
+        return self.model.refusal(status, self.state, self.inputs, step) if status else None
 
 
 EQUATIONS = """Static catenary y0(x) under m g; effective length L_e = int (1 + y0_x^2)^(3/2) dx.

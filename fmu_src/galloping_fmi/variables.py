@@ -44,8 +44,12 @@ class Variable:
 
     ``kind`` is 'Real', 'Integer', 'Boolean' or 'String'; ``causality`` 'input', 'output'
     or 'parameter'; ``unit`` a key of UNITS (Real only); ``start`` the default (inputs
-    and parameters); ``minimum``/``maximum`` optional bounds written to the XML (the
-    physics package's ``validate()`` is the check, these tell the importer).
+    and parameters); ``minimum``/``maximum`` optional bounds written to the XML.
+    ``allowed`` is the physics package's range of a parameter (``galloping.parameters.Range``:
+    bounds, open or closed, integer, meaning): when given, the FMI core checks the value
+    against it on leaving initialisation, in table order, before the model is made (the
+    native core checks the same ranges, generated from this table), and ``minimum`` /
+    ``maximum`` default to its bounds.
     """
 
     name: str
@@ -56,6 +60,14 @@ class Variable:
     kind: str = "Real"
     minimum: float | None = None
     maximum: float | None = None
+    allowed: object = None
+
+    def __post_init__(self):
+        if self.allowed is not None:
+            if self.minimum is None:
+                object.__setattr__(self, "minimum", self.allowed.minimum)
+            if self.maximum is None:
+                object.__setattr__(self, "maximum", self.allowed.maximum)
 
 
 def check_order(variables: list[Variable], inputs, outputs) -> None:

@@ -35,9 +35,10 @@ from pathlib import Path
 from xml.etree import ElementTree as ET
 
 import galloping
-from galloping import parameters as line_parameters
 from galloping_fmi.core import BUILD_CONFIG
 from galloping_fmi.documentation import documentation_html
+
+from . import codegen
 
 #: The FMUs that have a native twin (the tower's exact step needs scipy's matrix
 #: exponential and the wind's turbulence numpy's random generator: see the README).
@@ -45,6 +46,8 @@ NATIVE_FMUS = ("GallopingLine",)
 C_SOURCES = Path(__file__).resolve().parent / "c"
 #: Model file of each native FMU in C_SOURCES.
 MODEL_FILES = {"GallopingLine": "line_model.c"}
+#: per model: its generated contract header and the function that writes it (n_modes)
+CONTRACT_HEADERS = {"GallopingLine": ("line_contract.h", codegen.line_contract_header)}
 
 
 class NativeBuildError(RuntimeError):
@@ -86,34 +89,25 @@ def _platform_folder() -> str:
                            f"{platform.system()} {platform.machine()}")
 
 
-def _c_string(text: str) -> str:
-    return '"' + text.replace("\\", "\\\\").replace('"', '\\"').replace("\n", " ") + '"'
+_c_string = codegen.c_string
 
 
 def _c_double(value) -> str:
     return repr(float(value)) if value is not None else "0.0"
 
 
-def range_of(name: str):
-    """The LINE_RANGES entry (or AERO_RANGE) that validate() checks parameter ``name``
-    against, or None (the initial values q_*_start: checked by the model file)."""
-    if name.startswith("r_"):
-        return line_parameters.AERO_RANGE
-    base = re.sub(r"\d+$", "", name) if name.startswith("xi_") else name
-    return line_parameters.LINE_RANGES.get(base)
-
-
 def model_table_header(name: str, variables, modes: int, guid: str) -> str:
     """``model_table.h``: the variable table for the C core (value reference = position),
-    each parameter's range from LINE_RANGES, VR_<name> macros and the constants the model
-    file needs; written from the same table as the XML, never by hand."""
+    each parameter's range (``Variable.allowed``, from LINE_RANGES), VR_<name> macros and
+    the constants the model file needs; written from the same table as the XML, never by
+    hand."""
     rows = []
     for v in variables:
-        r = range_of(v.name) if v.causality == "parameter" else None
-        rows.append("    {%s, %s, %s, %s, %d, %d, %d, %d, %s, %s, %s, %s}," % (
+        r = v.allowed if v.causality == "parameter" else None
+        rows.append("    {%s, %s, %s, %s, %d, %d, %d, %d, %d, %s, %s, %s, %s}," % (
             _c_string(v.name), "NV_INTEGER" if v.kind == "Integer" else "NV_REAL",
             {"input": "NV_INPUT", "output": "NV_OUTPUT", "parameter": "NV_PARAMETER"}[v.causality],
-            _c_double(v.start if v.causality != "output" else 0.0),
+            _c_double(v.start if v.causality != "output" else 0.0), int(r is not None),
             int(r is not None and r.minimum is not None), int(bool(r and r.exclusive_minimum)),
             int(r is not None and r.maximum is not None), int(bool(r and r.integer)),
             _c_double(r.minimum if r else None), _c_double(r.maximum if r else None),
@@ -140,8 +134,7 @@ def model_table_header(name: str, variables, modes: int, guid: str) -> str:
              f"#define NATIVE_N_DAMPING {n_damping}",
              f"#define VR_FIRST_INPUT {first_input}",
              f"#define VR_FIRST_OUTPUT {first_output}",
-             f"#define SHALLOW_CABLE_SLOPE2_WARN {line_parameters.SHALLOW_CABLE_SLOPE2_WARN!r}",
-             f"#define SHALLOW_CABLE_SLOPE2_MAX {line_parameters.SHALLOW_CABLE_SLOPE2_MAX!r}", ""]
+             ""]
     lines += [f"#define VR_{v.name} {i}" for i, v in enumerate(variables)]
     lines += ["", "static const NativeVariable NATIVE_VARIABLES[N_VARIABLES] = {", *rows, "};",
               "", "#endif", ""]
@@ -256,12 +249,19 @@ def build_native_fmu(name: str = "GallopingLine", out_dir: Path | str | None = N
     for source in sorted(C_SOURCES.iterdir()):
         digest.update(source.read_bytes())
     digest.update(Path(aot.K.__file__).read_bytes())
+    # the contracts' C (rules, messages): generated from Python, so part of the sources
+    contract_headers = {"fmi_contract.h": codegen.fmi_contract_header(),
+                        CONTRACT_HEADERS[name][0]: CONTRACT_HEADERS[name][1](config["n_modes"])}
+    for text in contract_headers.values():
+        digest.update(text.encode())
     guid = str(uuid.uuid5(uuid.NAMESPACE_URL, f"galloping-line:{identifier}:{digest.hexdigest()}"))
     with tempfile.TemporaryDirectory(prefix="galloping_native_") as tmp:
         build = Path(tmp)
         objects = aot.compile_objects(build / "kernel")
         shutil.copy(build / "kernel" / "galloping_kernel.h", build / "galloping_kernel.h")
         (build / "model_table.h").write_text(model_table_header(name, variables, config["n_modes"], guid))
+        for header, text in contract_headers.items():
+            (build / header).write_text(text)
         library = build / f"{identifier}.so"
         warnings = _compile(compiler, build, objects, MODEL_FILES[name], library)
         if warnings.strip():

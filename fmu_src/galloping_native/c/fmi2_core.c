@@ -33,10 +33,9 @@
 #include "native_model.h"
 #include "model_table.h"
 
-/* relative tolerance of "the step starts at the current time" (masters that add up step
- * sizes differ by rounding only); largest communication step [s] */
-#define TIME_TOLERANCE 1e-9
-#define MAX_STEP_SIZE 1e9
+/* the step rules and messages of galloping_fmi.contract (generated: the step size, the
+ * step-start tolerance, MAX_STEP_SIZE) */
+#include "fmi_contract.h"
 #define STATE_MAGIC 0x474c4e53u   /* "GLNS" */
 #define STATE_VERSION 1u
 
@@ -160,7 +159,7 @@ static int build_model(Instance *inst, const char *function) {
     size_t i;
     for (i = 0; i < N_VARIABLES; i++) {
         const NativeVariable *v = &NATIVE_VARIABLES[i];
-        if (v->causality == NV_PARAMETER && check_range(v, inst->values[i], error)) {
+        if (v->causality == NV_PARAMETER && v->has_range && check_range(v, inst->values[i], error)) {
             fail(inst, function, "%s", error);
             return 1;
         }
@@ -581,17 +580,16 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
                       fmi2Real communicationStepSize, fmi2Boolean noSetFMUStatePriorToCurrentPoint) {
     Instance *inst = (Instance *)c;
     char error[NATIVE_MESSAGE_SIZE] = "";
-    double scale;
     (void)noSetFMUStatePriorToCurrentPoint;
     if (!allowed(inst, "fmi2DoStep", 1u << PHASE_STEPPING)) return fmi2Error;
-    if (!(communicationStepSize > 0.0 && communicationStepSize <= MAX_STEP_SIZE))
-        return fail(inst, "fmi2DoStep", "communicationStepSize = %.17g s: must be in (0, %g] s",
-                    communicationStepSize, MAX_STEP_SIZE);
-    scale = fabs(inst->time) > communicationStepSize ? fabs(inst->time) : communicationStepSize;
-    if (!(fabs(currentCommunicationPoint - inst->time) <= TIME_TOLERANCE * scale))
-        return fail(inst, "fmi2DoStep", "currentCommunicationPoint = %.17g s: the FMU is at "
-                    "t = %.17g s (a step starts where the last one ended; use fmi2SetFMUstate "
-                    "to go back)", currentCommunicationPoint, inst->time);
+    if (!contract_step_size_ok(communicationStepSize)) {
+        contract_msg_step_size(error, communicationStepSize, MAX_STEP_SIZE);
+        return fail(inst, "fmi2DoStep", "%s", error);
+    }
+    if (!contract_step_starts_now(currentCommunicationPoint, inst->time, communicationStepSize)) {
+        contract_msg_step_not_now(error, currentCommunicationPoint, inst->time);
+        return fail(inst, "fmi2DoStep", "%s", error);
+    }
     if (native_model_step(inst->model, inst->values, communicationStepSize, error)) {
         log_message(inst, fmi2Discard, "logStatusDiscard", "fmi2DoStep at t = %.17g s: %s",
                     inst->time, error);

@@ -4,13 +4,15 @@
  * The physics is the package's kernel compiled ahead of time (galloping_kernel.h, entry
  * points gl_*): the set-up (catenary, Galerkin matrices, quadrature, the step-size table)
  * is gl_assemble, a communication step gl_step, the outputs gl_outputs. This file only
- * moves values between the FMU's variables and the kernel's vectors, checks the
- * parameter ranges that depend on other parameters (as galloping.parameters.validate
- * does: e_r < sqrt(I/m), x_probe <= l, the shallow-cable bound on H, the initial values)
- * and words the messages as the pythonfmu FMU does.
+ * moves values between the FMU's variables and the kernel's vectors. Every rule and
+ * message is generated from the Python contract (line_contract.h, from
+ * galloping.line_rules and galloping.model): the parameter rules that depend on other
+ * parameters and the initial values (line_check_parameters), the inputs
+ * (line_check_inputs), the step messages (msg_*), the status texts and the packing of the
+ * kernel's raw parameter vector (line_raw_parameters).
  *
- * model_table.h (generated from the variable table) gives the value references VR_<name>,
- * the build's NATIVE_N_MODES and the constants of galloping.parameters.
+ * model_table.h (generated from the variable table) gives the value references VR_<name>
+ * and the build's NATIVE_N_MODES.
  */
 #include <math.h>
 #include <stdint.h>
@@ -21,6 +23,7 @@
 #include "native_model.h"
 #include "model_table.h"
 #include "galloping_kernel.h"
+#include "line_contract.h"
 
 #define N NATIVE_N_MODES
 #define NS (6 * N)
@@ -33,101 +36,16 @@ struct NativeModel {
     double trial[NS];
 };
 
-static const char *STATUS_TEXT[] = {"ok", "the state is no longer finite",
-                                    "the state left the model's range",
-                                    "an input is not finite or out of its range"};
-
-static void shown(char *buffer, double v) { native_format_double(buffer, 64, v); }
-
-/* the ranges that depend on other parameters (galloping.parameters.validate and
- * galloping_fmi.line's initial values); 0 when all hold, else the message */
-static int check_dependent(const double *values, char *error, char *warning) {
-    char a[64], b[64];
-    double l = values[VR_l], m = values[VR_m], g = values[VR_g], H = values[VR_H];
-    double e_max = sqrt(values[VR_I] / m);
-    double limit_q = GL_LIMIT_DISPLACEMENT_FRACTION * l, slope2, h_needed, bound;
-    int i;
-    if (!(values[VR_e_r] >= 0.0 && values[VR_e_r] < e_max)) {
-        shown(a, values[VR_e_r]);
-        snprintf(error, NATIVE_MESSAGE_SIZE, "e_r = %s: must be in [0, %.6g) m = [0, sqrt(I/m)) so "
-                 "that the mass matrix stays positive definite (eccentricity of the iced section)",
-                 a, e_max);
-        return 1;
-    }
-    if (!(values[VR_x_probe] >= 0.0 && values[VR_x_probe] <= l)) {
-        shown(a, values[VR_x_probe]);
-        shown(b, l);
-        snprintf(error, NATIVE_MESSAGE_SIZE, "x_probe = %s: must be in [0, l] = [0, %s] m (probe "
-                 "position along the span)", a, b);
-        return 1;
-    }
-    slope2 = sinh(m * g * l / (2.0 * H));
-    slope2 = slope2 * slope2;
-    if (!(slope2 <= SHALLOW_CABLE_SLOPE2_WARN)) {
-        int reject = !(slope2 <= SHALLOW_CABLE_SLOPE2_MAX);
-        bound = reject ? SHALLOW_CABLE_SLOPE2_MAX : SHALLOW_CABLE_SLOPE2_WARN;
-        h_needed = m * g * l / (2.0 * asinh(sqrt(bound)));
-        shown(a, H);
-        if (reject) {
-            snprintf(error, NATIVE_MESSAGE_SIZE, "H = %s: must be >= %.6g N so that y0_x^2 <= %g: "
-                     "the catenary's end slope squared y0_x^2 = sinh(m g l/(2H))^2 = %.3g with "
-                     "m = %g kg/m, g = %g m/s^2, l = %g m; the shallow-cable model "
-                     "(docs/MODEL.md s.2) needs y0_x^2 << 1 (horizontal static tension [N])",
-                     a, h_needed, SHALLOW_CABLE_SLOPE2_MAX, slope2, m, g, l);
-            return 1;
-        }
-        snprintf(warning, NATIVE_MESSAGE_SIZE, "GallopingLineNative: H = %s N: the catenary's end "
-                 "slope squared y0_x^2 = sinh(m g l/(2H))^2 = %.3g with m = %g kg/m, g = %g m/s^2, "
-                 "l = %g m; the shallow-cable model (docs/MODEL.md s.2) needs y0_x^2 << 1; above "
-                 "%g (H < %.6g N) its sag terms lose accuracy", a, slope2, m, g, l,
-                 SHALLOW_CABLE_SLOPE2_WARN, h_needed);
-    }
-    for (i = 0; i < 3 * N; i++) {
-        double limit = i < 2 * N ? limit_q : GL_LIMIT_THETA, v = values[VR_q_v1_start + i];
-        const char *name = NATIVE_VARIABLES[VR_q_v1_start + i].name;
-        if (!isfinite(v) || fabs(v) > limit) {
-            shown(a, v);
-            if (!isfinite(v))
-                snprintf(error, NATIVE_MESSAGE_SIZE, "%s = %s: must be finite (initial value of "
-                         "%.*s [%s])", name, a, (int)(strlen(name) - 6), name, i < 2 * N ? "m" : "rad");
-            else
-                snprintf(error, NATIVE_MESSAGE_SIZE, "%s = %s: must be in [%g, %g] (initial value of "
-                         "%.*s [%s])", name, a, -limit, limit, (int)(strlen(name) - 6), name,
-                         i < 2 * N ? "m" : "rad");
-            return 1;
-        }
-    }
-    return 0;
-}
-
 NativeModel *native_model_create(double *values, const unsigned char *was_set, char *error,
                                  char *warning) {
-    double R[GL_R_N_SCALARS + 3 * N + 12];
+    double R[LINE_N_RAW_PARAMETERS];
     double *jac, *work;
     NativeModel *model;
     int64_t size;
-    int d, k;
+    int k;
     if (!was_set[VR_R_c]) values[VR_R_c] = 0.5 * values[VR_D];   /* R_c follows D */
-    if (check_dependent(values, error, warning)) return NULL;
-    R[GL_R_H] = values[VR_H];
-    R[GL_R_L] = values[VR_l];
-    R[GL_R_M] = values[VR_m];
-    R[GL_R_E] = values[VR_E];
-    R[GL_R_A] = values[VR_A];
-    R[GL_R_GJ] = values[VR_GJ];
-    R[GL_R_I] = values[VR_I];
-    R[GL_R_THETA0] = values[VR_theta0];
-    R[GL_R_RHO] = values[VR_rho_a];
-    R[GL_R_G] = values[VR_g];
-    R[GL_R_D] = values[VR_D];
-    R[GL_R_RC] = values[VR_R_c];
-    R[GL_R_ER] = values[VR_e_r];
-    R[GL_R_X_PROBE] = values[VR_x_probe];
-    R[GL_R_MAX_STEP] = values[VR_max_internal_step];
-    for (d = 0; d < 3; d++)   /* xi_v1.., xi_w1.., xi_theta1..: NATIVE_N_DAMPING each */
-        for (k = 0; k < N; k++)
-            R[GL_R_N_SCALARS + d * N + k] = values[VR_xi_v1 + d * NATIVE_N_DAMPING + k];
-    for (k = 0; k < 12; k++) R[GL_R_N_SCALARS + 3 * N + k] = values[VR_r_y0 + k];
+    if (line_check_parameters(values, error, warning)) return NULL;
+    line_raw_parameters(values, R);
     model = (NativeModel *)calloc(1, sizeof(NativeModel));
     if (model == NULL) { snprintf(error, NATIVE_MESSAGE_SIZE, "out of memory"); return NULL; }
     model->nq = (int64_t)values[VR_n_quad];
@@ -157,35 +75,12 @@ void native_model_free(NativeModel *model) {
     free(model);
 }
 
-/* the first input out of its range, in words (GallopingModel.input_violation) */
-static void input_violation(const double *u, const double *M, char *error) {
-    char a[64];
-    double limit = M[GL_M_HEADER + GL_P_LIMIT_DISP], lo, hi;
-    const char *unit;
-    int i;
-    for (i = 0; i < GL_N_INPUTS; i++) {
-        const char *name = NATIVE_VARIABLES[VR_FIRST_INPUT + i].name;
-        if (i == GL_IN_U) { lo = 0.0; hi = GL_INPUT_U_MAX; unit = "m/s (wind toward +z; the ice on the windward side)"; }
-        else if (i <= GL_IN_WB) { lo = -limit; hi = limit; unit = "m (|support displacement| <= l/2)"; }
-        else if (i <= GL_IN_WB_T) { lo = -GL_INPUT_RATE_MAX; hi = GL_INPUT_RATE_MAX; unit = "m/s"; }
-        else { lo = -GL_INPUT_ACCELERATION_MAX; hi = GL_INPUT_ACCELERATION_MAX; unit = "m/s^2"; }
-        shown(a, u[i]);
-        if (!isfinite(u[i])) {
-            snprintf(error, NATIVE_MESSAGE_SIZE, "input %s = %s: must be finite", name, a);
-            return;
-        }
-        if (!(u[i] >= lo && u[i] <= hi)) {
-            snprintf(error, NATIVE_MESSAGE_SIZE, "input %s = %s: must be in [%g, %g] %s", name, a, lo, hi, unit);
-            return;
-        }
-    }
-    snprintf(error, NATIVE_MESSAGE_SIZE, "an input is out of its range");
-}
-
-/* which coordinates failed in a refused step (GallopingModel.divergence_report) */
+/* which coordinates failed in a refused step (GallopingModel.refusal): the step re-run
+ * on a copy, sub-step by sub-step, to the first that fails */
 static void divergence_report(NativeModel *model, const double *u, double dt, int status,
                               char *error) {
-    char found[NATIVE_MESSAGE_SIZE] = "", item[160], a[64];
+    char found[NATIVE_MESSAGE_SIZE] = "", item[NATIVE_MESSAGE_SIZE], note[NATIVE_MESSAGE_SIZE] = "";
+    char rate_name[64];
     double limit_q = model->M[GL_M_HEADER + GL_P_LIMIT_DISP];
     int64_t n_sub = gl_substep_count(dt, u[GL_IN_U], model->M), i;
     double h = dt / (double)n_sub;
@@ -196,35 +91,36 @@ static void divergence_report(NativeModel *model, const double *u, double dt, in
     for (k = 0; k < NS; k++) {
         const char *name = NATIVE_VARIABLES[VR_FIRST_OUTPUT + k % (3 * N)].name;
         double v = model->trial[k];
-        const char *unit = (k % (3 * N)) >= 2 * N ? "rad" : "m";
+        int torsion = (k % (3 * N)) >= 2 * N;
         item[0] = 0;
-        if (!isfinite(v)) {
-            shown(a, v);
-            snprintf(item, sizeof item, k >= 3 * N ? "d%s/dt = %s %s/s" : "%s = %s %s", name, a, unit);
-        } else if (k < 2 * N && fabs(v) > limit_q) {
-            snprintf(item, sizeof item, "%s = %.6g m (limit |%s| <= %.6g m)", name, v, name, limit_q);
-        } else if (k >= 2 * N && k < 3 * N && fabs(v) > GL_LIMIT_THETA) {
-            snprintf(item, sizeof item, "%s = %.6g rad (limit |%s| <= %.6g rad)", name, v, name, GL_LIMIT_THETA);
+        if (k >= 3 * N) {
+            snprintf(rate_name, sizeof rate_name, "d%s/dt", name);
+            name = rate_name;
         }
-        if (item[0] && named < 4) {
+        if (!isfinite(v))
+            msg_coordinate_not_finite(item, name, v, k >= 3 * N ? (torsion ? "rad/s" : "m/s")
+                                                               : (torsion ? "rad" : "m"));
+        else if (k < 2 * N && fabs(v) > limit_q)
+            msg_coordinate_beyond(item, name, v, "m", limit_q);
+        else if (k >= 2 * N && k < 3 * N && fabs(v) > GL_LIMIT_THETA)
+            msg_coordinate_beyond(item, name, v, "rad", GL_LIMIT_THETA);
+        if (!item[0]) continue;
+        if (named < LINE_NAMED_COORDINATES) {
             if (named) strncat(found, ", ", sizeof found - strlen(found) - 1);
             strncat(found, item, sizeof found - strlen(found) - 1);
-            named++;
-        } else if (item[0]) {
-            named++;
         }
+        named++;
     }
-    if (named > 4) {
-        snprintf(item, sizeof item, ", and %d more", named - 4);
+    if (named > LINE_NAMED_COORDINATES) {
+        msg_more_coordinates(item, named - LINE_NAMED_COORDINATES);
+        strncat(found, ", ", sizeof found - strlen(found) - 1);
         strncat(found, item, sizeof found - strlen(found) - 1);
     }
-    snprintf(error, NATIVE_MESSAGE_SIZE, "step of %.6g s rejected: %s (after %.6g s of the step: %s; "
-             "limits |q_v|, |q_w| <= %.6g m, |q_theta| <= %.6g rad); the state is kept at the last "
-             "good point%s", dt, STATUS_TEXT[status], (double)(i < n_sub ? i + 1 : n_sub) * h,
-             named ? found : "no coordinate named", limit_q, GL_LIMIT_THETA,
-             gl_coupled_cap(u[GL_IN_U], model->M) < GL_MIN_INTERNAL_STEP
-                 ? "; the coupled eigenvalues ask for an RK4 step below the 1e-05 s floor "
-                   "(aerodynamic coefficients or e_r near sqrt(I/m) too large?)" : "");
+    if (!named) msg_no_coordinate(found);
+    if (gl_coupled_cap(u[GL_IN_U], model->M) < GL_MIN_INTERNAL_STEP)
+        msg_below_step_floor(note, u[GL_IN_U], GL_MIN_INTERNAL_STEP);
+    msg_diverged(error, dt, LINE_STATUS_TEXT[status], (double)(i < n_sub ? i + 1 : n_sub) * h,
+                 found, limit_q, GL_LIMIT_THETA, note);
 }
 
 int native_model_step(NativeModel *model, double *values, double dt, char *error) {
@@ -232,14 +128,10 @@ int native_model_step(NativeModel *model, double *values, double dt, char *error
     int32_t status = gl_step(model->s, u, dt, model->M, model->work, &values[VR_FIRST_OUTPUT]);
     if (status == GL_STATUS_OK) return 0;
     if (status == GL_STATUS_BAD_INPUT) {
-        input_violation(u, model->M, error);
+        if (!line_check_inputs(values, error, NULL)) snprintf(error, NATIVE_MESSAGE_SIZE, "an input is out of its range");
     } else if (status == GL_STATUS_TOO_MANY_SUBSTEPS) {
         double h = gl_internal_step_at(u[GL_IN_U] >= 0.0 ? u[GL_IN_U] : 0.0, model->M);
-        char a[64];
-        shown(a, dt);
-        snprintf(error, NATIVE_MESSAGE_SIZE, "communication step size = %s s: needs more than %d RK4 "
-                 "sub-steps of <= %.3g s; use a step of at most %.6g s", a, GL_MAX_SUBSTEPS, h,
-                 GL_MAX_SUBSTEPS * h);
+        msg_too_many_substeps(error, dt, GL_MAX_SUBSTEPS, h, GL_MAX_SUBSTEPS * h);
     } else {
         divergence_report(model, u, dt, status, error);
     }

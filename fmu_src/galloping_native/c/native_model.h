@@ -22,6 +22,8 @@ typedef struct {
     NativeKind kind;
     NativeCausality causality;
     double start;
+    int has_range;        /* 1: the core checks the value against this range (a table
+                           * parameter's Variable.allowed); 0: the model's rules do */
     int has_min, exclusive_min, has_max, integer;
     double min, max;
     const char *rule;     /* the allowed range in words, e.g. "must be in (0, 1e+07]" */
