@@ -1,0 +1,52 @@
+"""SSP 1.0 packages of the project's coupled systems, and runs of them in libcosim and fmpy.
+
+    from galloping_cosim.ssp import system_description, write_ssp, run_ssp_libcosim
+    ssp = write_ssp()                        # dist/LineWithTowers.ssp: wind, line, towerA, towerB
+    ssp2 = write_ssp(spans=2)                # dist/LineSection_2spans.ssp: line1, line2, tower0..2
+    res = run_ssp_libcosim(ssp, 20.0, 0.002, record=["line.q_v1", "line.tau", "towerA.v"])
+    res["time"], res["line.q_v1"]
+
+One description, :func:`galloping_cosim.system.system_description`, defines a system
+(docs/MODEL.md s.10); the SSP writer packs exactly that description, and the project's
+coupling master takes the same one, so that a comparison of libcosim, fmpy and the master
+is a comparison on one system. The package is split by concern:
+
+* :mod:`galloping_cosim.system`: the description (``system_description``, ``COUPLING``,
+  ``SystemDescription``, ``line_values``), re-exported here;
+* :mod:`.writer`: ``write_ssp``, ``ssd_bytes``, ``ssv_bytes`` (what a package holds);
+* :mod:`.reader`: ``bound_parameters``, ``ssp_contents``;
+* :mod:`.libcosim_runner` (child program :mod:`.libcosim_child`): ``run_ssp_libcosim``;
+* :mod:`.fmpy_runner`: ``run_ssp_fmpy``, its fmpy work-arounds version-gated in
+  :mod:`galloping_cosim.fmpy_workarounds`.
+
+Running the packages (measured, tests/test_ssp.py):
+
+* libcosim (:func:`run_ssp_libcosim`) runs them, and the project's master with
+  ``algorithm="jacobi"`` (libcosim's fixed-step algorithm) reproduces it to round-off.
+  Classical Jacobi (each FMU steps on the outputs of the previous communication point,
+  read right after the step) feeds the towers a line force computed with the tower
+  displacement of one step earlier still. The longitudinal loop (tower x-mode, the line's
+  axial stiffness EA/L_e = 1.6e5 N/m per span, no longitudinal inertia in the line) is
+  then unstable at 0.01 s even with the towers' line-stiffness predictor
+  (``line_stiffness_*``, set here from the spans each tower carries): at U = 5 m/s the
+  line refuses its step near t = 10 s. Measured at U = 8 m/s over 60 s against a
+  converged run (Gauss-Seidel, linear extrapolation, consistent communication points,
+  0.001 s): classical Jacobi at 0.002 s is off by 130 % in tau and 78 % in towerA.u, at
+  0.001 s by 11 % and 6 %. The packages' default experiment therefore uses **0.001 s**;
+  the project's master (:data:`COUPLING`) is within 2 % at 0.01 s and 0.5 % at 0.005 s.
+* fmpy's ``simulate_ssp`` (:func:`run_ssp_fmpy`): see :data:`FMPY_DIFFERENCES`.
+"""
+from __future__ import annotations
+
+from ..system import (AXES, COUPLING, TOWER_TO_LINE, SystemDescription, line_values,
+                      system_description)
+from .common import SspRunError, _structured  # _structured: used by tests/test_ssp.py
+from .fmpy_runner import FMPY_DIFFERENCES, FmpySspWarning, fmpy_parameter_set, run_ssp_fmpy
+from .libcosim_runner import run_ssp_libcosim
+from .reader import bound_parameters, ssp_contents
+from .writer import (OSP_ANNOTATION_TYPE, OSP_NS, SSC_NS, SSD_NS, SSV_NS, ssd_bytes, ssv_bytes,
+                     write_ssp)
+
+__all__ = ["SystemDescription", "system_description", "line_values", "write_ssp",
+           "run_ssp_libcosim", "run_ssp_fmpy", "bound_parameters", "fmpy_parameter_set",
+           "ssp_contents", "SspRunError", "FmpySspWarning", "FMPY_DIFFERENCES"]

@@ -1,0 +1,311 @@
+"""The project's coupled systems: wind, spans of line, towers (docs/MODEL.md s.10).
+
+    from galloping_cosim.system import COUPLING, system_description
+    d = system_description()            # LineWithTowers: wind, line, towerA, towerB
+    d2 = system_description(spans=2)    # LineSection_2spans: wind, line1, line2, tower0..2
+    with CoSimulation(**d.coupling_arguments()) as system:
+        system.run(20.0, 0.01, **COUPLING)
+
+One description, :func:`system_description`, defines a system: its components (instance
+name -> FMU), every component's parameter values (the FMU's own variable names) and its
+connections ``"src.var -> dst.var"``. The SSP writer (:mod:`galloping_cosim.ssp`) packs
+exactly that description, and the project's coupling master takes the same one
+(``CoSimulation(**description.coupling_arguments(fmu_dir))``), so that a comparison of
+libcosim, fmpy and the master is a comparison on one system.
+
+The system (docs/MODEL.md s.10): one ``WindGust`` source feeds every span's ``U``; span k
+(``GallopingLine``) hangs between tower k-1 (its end A, at x = 0) and tower k (its end B,
+x = l). Line outputs ``FA_x, FA_y, FA_z`` [N] go to the inputs ``F2_*`` of the tower at A
+(side 2 of a tower is the A end of the span after it), ``FB_*`` to ``F1_*`` of the tower at
+B; the tower outputs ``u, v, w`` [m], ``v_dot, w_dot`` [m/s], ``v_ddot, w_ddot`` [m/s2] go
+to the line inputs ``uA, vA, wA, vA_dot, wA_dot, vA_ddot, wA_ddot`` (tower at A) or
+``uB ...`` (tower at B). The towers' static forces ``F1_*_static`` / ``F2_*_static`` [N]
+are the line's static support forces (:func:`galloping.static.static_support_forces`), so
+that the system at zero wind and zero initial amplitudes stays at rest. The unused side of
+an end tower has static force 0 and its inputs are set to 0 in its parameter set (the
+FMU's own input start values are the default span's forces, which would load an end tower
+that has no line there).
+
+This module was split out of ``galloping_cosim.ssp``, which still re-exports its names
+(``from galloping_cosim.ssp import COUPLING, system_description`` keeps working).
+"""
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Mapping, Sequence
+
+#: How the project's master co-simulates these systems (``CoSimulation.run(..., **COUPLING)``):
+#: Gauss-Seidel in the description's order (wind, lines, towers), inputs extrapolated
+#: linearly, communication points made consistent for the feedthrough outputs (support
+#: forces, tower accelerations). Stable and within 2 % of a converged run at 0.01 s.
+COUPLING = {"algorithm": "gauss-seidel", "extrapolation": "linear", "refresh_feedthrough": True}
+
+#: Tower outputs -> line inputs at the end they support (suffix "" for displacements).
+TOWER_TO_LINE = (("u", "u{end}"), ("v", "v{end}"), ("w", "w{end}"),
+                 ("v_dot", "v{end}_dot"), ("w_dot", "w{end}_dot"),
+                 ("v_ddot", "v{end}_ddot"), ("w_ddot", "w{end}_ddot"))
+AXES = ("x", "y", "z")
+
+
+@dataclass
+class SystemDescription:
+    """A coupled system: components, their parameter values, their connections.
+
+    ``components``: instance name -> FMU model name (a key of
+    :data:`galloping_cosim.build.FMUS`); ``parameters``: instance -> {FMU variable name:
+    value} (every parameter of the FMU, plus inputs that must not keep their start value);
+    ``connections``: ``"src.var -> dst.var"`` strings, each input fed at most once;
+    ``line_modes``: modes per direction of the GallopingLine components (its FMU variant).
+    """
+
+    name: str
+    components: dict[str, str]
+    parameters: dict[str, dict[str, float | int | str]]
+    connections: list[str]
+    line_modes: int = 2
+    spans: int = 1
+    stop_time: float = 600.0
+    step: float = 0.01
+    notes: dict[str, str] = field(default_factory=dict)
+
+    def connection_pairs(self) -> list[tuple[str, str, str, str]]:
+        """``(src, src_var, dst, dst_var)`` per connection."""
+        pairs = []
+        for text in self.connections:
+            src, dst = (part.strip() for part in text.split("->"))
+            s, sv = src.split(".", 1)
+            d, dv = dst.split(".", 1)
+            pairs.append((s, sv, d, dv))
+        return pairs
+
+    def modes_of(self, model: str) -> int | None:
+        """The build variant of an FMU model (GallopingLine's modes), None otherwise."""
+        return self.line_modes if model == "GallopingLine" else None
+
+    def fmu_file_name(self, model: str) -> str:
+        from .build import fmu_file_name
+
+        return fmu_file_name(model, self.modes_of(model))
+
+    def models(self) -> list[str]:
+        """The FMU models used, each once, in first-use order."""
+        return list(dict.fromkeys(self.components.values()))
+
+    def fmu_paths(self, fmu_dir: Path | str | None = None, ensure: bool = True) -> dict[str, Path]:
+        """instance -> FMU path; the FMUs come from ``fmu_dir`` (default dist/), (re)built
+        there by :func:`galloping_cosim.build.ensure_fmu` when missing or older than the
+        sources (``ensure=False``: taken as they are, so that several runs use the very
+        same files while the sources change)."""
+        from .build import default_dist, ensure_fmu
+
+        if ensure:
+            built = {m: ensure_fmu(m, self.modes_of(m), out_dir=fmu_dir) for m in self.models()}
+        else:
+            folder = Path(fmu_dir) if fmu_dir is not None else default_dist()
+            built = {m: folder / self.fmu_file_name(m) for m in self.models()}
+            missing = [str(p) for p in built.values() if not p.is_file()]
+            if missing:
+                raise FileNotFoundError(f"FMUs not built: {', '.join(missing)}")
+        return {inst: built[m] for inst, m in self.components.items()}
+
+    def coupling_arguments(self, fmu_dir: Path | str | None = None, ensure: bool = True) -> dict:
+        """The keyword arguments of the project's coupling master:
+        ``CoSimulation(**description.coupling_arguments(fmu_dir))``."""
+        return {"fmus": {k: str(v) for k, v in self.fmu_paths(fmu_dir, ensure).items()},
+                "connections": list(self.connections),
+                "start_values": {k: dict(v) for k, v in self.parameters.items()}}
+
+    def validate(self) -> "SystemDescription":
+        """Check names against the FMUs' variable tables and that every connected input
+        is fed once and typed alike; returns self."""
+        from .build import variable_table
+
+        tables = {m: {v.name: v for v in variable_table(m, self.modes_of(m))} for m in self.models()}
+        fed: dict[tuple[str, str], str] = {}
+        for s, sv, d, dv in self.connection_pairs():
+            for inst in (s, d):
+                if inst not in self.components:
+                    raise ValueError(f"{self.name}: connection names unknown component {inst!r}")
+            out, inp = tables[self.components[s]].get(sv), tables[self.components[d]].get(dv)
+            if out is None or out.causality != "output":
+                raise ValueError(f"{self.name}: {s}.{sv} is not an output of {self.components[s]}")
+            if inp is None or inp.causality != "input":
+                raise ValueError(f"{self.name}: {d}.{dv} is not an input of {self.components[d]}")
+            if out.unit != inp.unit or out.kind != inp.kind:
+                raise ValueError(f"{self.name}: {s}.{sv} [{out.unit}] -> {d}.{dv} [{inp.unit}]")
+            if (d, dv) in fed:
+                raise ValueError(f"{self.name}: {d}.{dv} fed twice ({fed[(d, dv)]} and {s}.{sv})")
+            fed[(d, dv)] = f"{s}.{sv}"
+        for inst, values in self.parameters.items():
+            table = tables[self.components[inst]]
+            for name in values:
+                v = table.get(name)
+                if v is None or v.causality not in ("parameter", "input"):
+                    raise ValueError(f"{self.name}: {inst}.{name} is not a parameter or input")
+                if (inst, name) in fed:
+                    raise ValueError(f"{self.name}: {inst}.{name} is both connected and set")
+        return self
+
+
+def _as_parameters(value, cls, label: str, changer=None):
+    """A parameter dataclass from None (defaults), an instance, or a mapping of changes."""
+    if value is None:
+        return cls()
+    if isinstance(value, cls):
+        return value
+    if isinstance(value, Mapping):
+        base = cls()
+        return changer(base, dict(value)) if changer else dataclasses.replace(base, **dict(value))
+    raise TypeError(f"{label}: expected {cls.__name__}, a mapping of its fields, or None; "
+                    f"got {type(value).__name__}")
+
+
+def line_values(p, start: Mapping[str, float] | float | None = None) -> dict:
+    """Every parameter of a GallopingLine FMU (its variable names) for LineParameters p.
+
+    ``start``: the initial modal coordinates, either ``{"q_v1": 0.01, ...}`` (names as
+    the outputs; the others 0) or one amplitude on q_v1, q_v2, q_w1, q_w2 as the FMU's
+    default; None keeps the FMU's default (0.01 m there).
+    """
+    from .build import variable_table
+
+    N = int(p.n_modes)
+    values: dict[str, float | int] = {}
+    for name in ("H", "l", "m", "E", "A", "GJ", "I", "theta0", "rho_a", "g", "D", "e_r"):
+        values[name] = float(getattr(p, name))
+    values["R_c"] = float(p.R_c_effective)
+    for d in ("v", "w", "theta"):
+        for k in range(1, max(2, N) + 1):
+            values[f"xi_{d}{k}"] = float(p.damping_ratio(d, k))
+    for c in "yzM":
+        for i in range(4):
+            values[f"r_{c}{i}"] = float(getattr(p.aero, f"r_{c}{i}"))
+    values["x_probe"] = float(p.x_probe)
+    values["n_quad"] = p.quadrature_points
+    values["max_internal_step"] = float(p.max_internal_step)
+    table = {v.name: v for v in variable_table("GallopingLine", N)}
+    coords = [n[:-len("_start")] for n in table if n.endswith("_start")]
+    if start is None:
+        initial = {c: float(table[f"{c}_start"].start) for c in coords}
+    elif isinstance(start, Mapping):
+        unknown = set(start) - set(coords)
+        if unknown:
+            raise ValueError(f"line start: unknown coordinates {sorted(unknown)}; "
+                             f"the {N}-mode line has {coords}")
+        initial = {c: float(start.get(c, 0.0)) for c in coords}
+    else:
+        a = float(start)
+        initial = {c: (a if c in ("q_v1", "q_v2", "q_w1", "q_w2") else 0.0) for c in coords}
+    values.update({f"{c}_start": v for c, v in initial.items()})
+    missing = [v.name for v in table.values() if v.causality == "parameter" and v.name not in values]
+    if missing:  # the FMU gained a parameter this writer does not know
+        raise RuntimeError(f"line_values: no value for GallopingLine parameters {missing}")
+    return values
+
+
+def _support_forces(p) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """(FA, FB) of a span at rest (galloping.static.static_support_forces)."""
+    from galloping.static import static_support_forces
+
+    FA, FB = static_support_forces(p)
+    return tuple(float(x) for x in FA), tuple(float(x) for x in FB)
+
+
+def system_description(spans: int | None = None, wind_parameters=None, line_parameters=None,
+                       tower_parameters=None, line_start=None, stop_time: float = 600.0,
+                       step: float = 0.001) -> SystemDescription:
+    """The system of one span between two towers (``spans=None``: instances ``wind``,
+    ``line``, ``towerA``, ``towerB``; name ``LineWithTowers``) or of a line section of N
+    spans (instances ``wind``, ``line1``..``lineN``, ``tower0``..``towerN``; name
+    ``LineSection_{N}spans``).
+
+    ``wind_parameters``: ``galloping.wind.WindParameters`` or a mapping of its fields
+    (default: ``WindParameters()``, 5 m/s steady). ``line_parameters``:
+    ``galloping.LineParameters``, a mapping of changes (``LineParameters.with_changes``),
+    or for a section a sequence of N of them (one per span); all spans use one FMU variant,
+    so they must agree on ``n_modes``. ``tower_parameters``: ``galloping.tower.TowerParameters``
+    or a mapping of its fields, for every tower; its static forces are replaced by those of
+    the spans each tower carries. ``line_start``: initial modal coordinates of every span
+    (see :func:`line_values`; 0.0 for a line at rest). ``stop_time``/``step`` [s]: the
+    default experiment written to the SSP (0.001 s: what classical Jacobi masters such
+    as libcosim need for this system, measured in :mod:`galloping_cosim.ssp`'s docstring).
+    Every tower's ``line_stiffness_*`` [N/m] is the sum of the ``support_stiffness`` of the
+    spans it carries (docs/MODEL.md s.10.1).
+    """
+    import galloping
+    from galloping.tower import TowerParameters, support_stiffness
+    from galloping.wind import WindParameters
+
+    section = spans is not None
+    n = 1 if spans is None else int(spans)
+    if n < 1:
+        raise ValueError(f"spans = {spans}: must be >= 1 (or None for one span with towers A, B)")
+    wind = _as_parameters(wind_parameters, WindParameters, "wind_parameters")
+    tower = _as_parameters(tower_parameters, TowerParameters, "tower_parameters")
+    if isinstance(line_parameters, Sequence) and not isinstance(line_parameters, (str, bytes)):
+        if len(line_parameters) != n:
+            raise ValueError(f"line_parameters: {len(line_parameters)} given for {n} spans")
+        lines = [_as_parameters(x, galloping.LineParameters, "line_parameters",
+                                lambda b, c: b.with_changes(**c)) for x in line_parameters]
+    else:
+        lines = [_as_parameters(line_parameters, galloping.LineParameters, "line_parameters",
+                                lambda b, c: b.with_changes(**c))] * n
+    modes = {int(p.n_modes) for p in lines}
+    if len(modes) != 1:
+        raise ValueError(f"line_parameters: the spans differ in n_modes {sorted(modes)}; "
+                         "one GallopingLine variant serves every span")
+    line_modes = modes.pop()
+
+    line_names = [f"line{k}" for k in range(1, n + 1)] if section else ["line"]
+    tower_names = [f"tower{k}" for k in range(n + 1)] if section else ["towerA", "towerB"]
+    components = {"wind": "WindGust"}
+    components.update({name: "GallopingLine" for name in line_names})
+    components.update({name: "Tower" for name in tower_names})
+
+    wind_values = {}
+    for f in dataclasses.fields(WindParameters):
+        value = getattr(wind, f.name)
+        if isinstance(value, str) and value == "":
+            continue  # the FMU's default; fmpy's simulate_ssp cannot set Strings
+        wind_values[f.name] = value if isinstance(value, (int, str)) else float(value)
+    parameters: dict[str, dict] = {"wind": wind_values}
+    forces = [_support_forces(p) for p in lines]
+    for name, p in zip(line_names, lines):
+        parameters[name] = line_values(p, line_start)
+    tower_base = {f.name: float(getattr(tower, f.name)) for f in dataclasses.fields(TowerParameters)}
+    for k, name in enumerate(tower_names):
+        values = dict(tower_base)
+        # the towers predict the force of the spans they carry within a step (a stable
+        # coupling of the line's axial stiffness, docs/MODEL.md s.10.1)
+        carried = [lines[j] for j in (k - 1, k) if 0 <= j < n]
+        for i, axis in enumerate(AXES):
+            values[f"line_stiffness_{axis}"] = float(sum(support_stiffness(q)[i] for q in carried))
+        side1 = forces[k - 1][1] if k >= 1 else None      # FB of the span before the tower
+        side2 = forces[k][0] if k < n else None            # FA of the span after it
+        for side, force in (("1", side1), ("2", side2)):
+            for axis, f_static in zip(AXES, force if force is not None else (0.0, 0.0, 0.0)):
+                values[f"F{side}_{axis}_static"] = float(f_static)
+                if force is None:  # no line on this side: the input is 0, never its start
+                    values[f"F{side}_{axis}"] = 0.0
+        parameters[name] = values
+
+    connections = []
+    for k, line in enumerate(line_names):
+        connections.append(f"wind.U -> {line}.U")
+        tower_a, tower_b = tower_names[k], tower_names[k + 1]
+        for axis in AXES:
+            connections.append(f"{line}.FA_{axis} -> {tower_a}.F2_{axis}")
+            connections.append(f"{line}.FB_{axis} -> {tower_b}.F1_{axis}")
+        for end, tower_name in (("A", tower_a), ("B", tower_b)):
+            for out, inp in TOWER_TO_LINE:
+                connections.append(f"{tower_name}.{out} -> {line}.{inp.format(end=end)}")
+    name = f"LineSection_{n}spans" if section else "LineWithTowers"
+    return SystemDescription(name=name, components=components, parameters=parameters,
+                             connections=connections, line_modes=line_modes, spans=n,
+                             stop_time=float(stop_time), step=float(step)).validate()
+
+
+__all__ = ["AXES", "COUPLING", "TOWER_TO_LINE", "SystemDescription", "line_values",
+           "system_description"]
