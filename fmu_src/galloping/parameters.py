@@ -154,6 +154,35 @@ class LineParameters:
             changes["aero"] = replace(changes.get("aero", self.aero), **aero_changes)
         return replace(self, **changes)
 
+    # -- as the FMU's variables ---------------------------------------------------------
+    def as_variables(self) -> dict:
+        """The parameter values under the FMU's variable names (the one mapping between
+        this class and a GallopingLine FMU's parameters): the scalars, R_c in use,
+        xi_<d><k> for k = 1..max(2, N), r_<c><i>, x_probe, n_quad in use,
+        max_internal_step. The inverse of :meth:`from_variables`."""
+        values = {name: float(getattr(self, name)) for name in _SCALAR_VARIABLES}
+        values["R_c"] = float(self.R_c_effective)
+        values.update({f"xi_{d}{k}": float(self.damping_ratio(d, k))
+                       for d in ("v", "w", "theta") for k in range(1, max(2, self.n_modes) + 1)})
+        values.update({f.name: float(getattr(self.aero, f.name)) for f in fields(AeroCoefficients)})
+        values["n_quad"] = self.quadrature_points
+        return values
+
+    @classmethod
+    def from_variables(cls, values, n_modes: int, r_c_follows_d: bool = False) -> "LineParameters":
+        """LineParameters (not validated) from FMU variable values (a mapping with every
+        name of :meth:`as_variables`); ``r_c_follows_d``: R_c = D/2 (the importer did not
+        set R_c)."""
+        nd = max(2, int(n_modes))
+        scalars = {name: values[name] for name in _SCALAR_VARIABLES + ("R_c", "n_quad")}
+        if r_c_follows_d:
+            scalars["R_c"] = None
+        return cls(**scalars, n_modes=int(n_modes),
+                   xi_v=tuple(values[f"xi_v{k}"] for k in range(1, nd + 1)),
+                   xi_w=tuple(values[f"xi_w{k}"] for k in range(1, nd + 1)),
+                   xi_theta=tuple(values[f"xi_theta{k}"] for k in range(1, nd + 1)),
+                   aero=AeroCoefficients(**{f.name: values[f.name] for f in fields(AeroCoefficients)}))
+
     # -- checks ---------------------------------------------------------------------
     def validate(self) -> "LineParameters":
         """Check every field against :data:`LINE_RANGES` and the aerodynamic coefficients
@@ -235,6 +264,9 @@ class Range:
             raise ParameterError(name, value, self.rule(), self.meaning)
 
 
+#: The float fields that are FMU variables of the same name (as_variables, from_variables).
+_SCALAR_VARIABLES = ("H", "l", "m", "E", "A", "GJ", "I", "theta0", "rho_a", "g", "D", "e_r",
+                     "x_probe", "max_internal_step")
 #: The fields the dependent rules (galloping.line_rules) read.
 _RULE_FIELDS = ("H", "l", "m", "g", "I", "e_r", "x_probe")
 _OPTIONAL = ("R_c", "n_quad")   # None: derived from other fields (R_c_effective, quadrature_points)

@@ -172,19 +172,7 @@ def line_values(p, start: Mapping[str, float] | float | None = None) -> dict:
     from .build import variable_table
 
     N = int(p.n_modes)
-    values: dict[str, float | int] = {}
-    for name in ("H", "l", "m", "E", "A", "GJ", "I", "theta0", "rho_a", "g", "D", "e_r"):
-        values[name] = float(getattr(p, name))
-    values["R_c"] = float(p.R_c_effective)
-    for d in ("v", "w", "theta"):
-        for k in range(1, max(2, N) + 1):
-            values[f"xi_{d}{k}"] = float(p.damping_ratio(d, k))
-    for c in "yzM":
-        for i in range(4):
-            values[f"r_{c}{i}"] = float(getattr(p.aero, f"r_{c}{i}"))
-    values["x_probe"] = float(p.x_probe)
-    values["n_quad"] = p.quadrature_points
-    values["max_internal_step"] = float(p.max_internal_step)
+    values: dict[str, float | int] = p.as_variables()
     table = {v.name: v for v in variable_table("GallopingLine", N)}
     coords = [n[:-len("_start")] for n in table if n.endswith("_start")]
     if start is None:

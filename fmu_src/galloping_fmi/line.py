@@ -7,7 +7,6 @@ state and the status mapping are the core's (``core.py``).
 """
 from __future__ import annotations
 
-import dataclasses
 import warnings
 
 import numpy as np
@@ -132,22 +131,11 @@ class GallopingLineAdapter(CoreSlave):
         self.model.outputs(self.state, self.inputs, self.outputs)
 
     def _parameters(self):
-        """LineParameters from the current parameter values (not yet validated)."""
-        N, val = self.n_modes, self.value
-        nd = max(2, N)
-        aero = self.physics.AeroCoefficients(**{f"r_{c}{i}": val(f"r_{c}{i}")
-                                                for c in "yzM" for i in range(4)})
-        fields = {f.name for f in dataclasses.fields(self.physics.LineParameters)}
-        values = {v.name: val(v.name) for v in self.variables
-                  if v.causality == "parameter" and v.name in fields}   # the scalar ones
-        if not self.was_set("R_c"):
-            values["R_c"] = None   # follows D (D/2) unless the importer set it
-        return self.physics.LineParameters(
-            **values,
-            xi_v=tuple(val(f"xi_v{k}") for k in range(1, nd + 1)),
-            xi_w=tuple(val(f"xi_w{k}") for k in range(1, nd + 1)),
-            xi_theta=tuple(val(f"xi_theta{k}") for k in range(1, nd + 1)),
-            aero=aero, n_modes=N)
+        """LineParameters from the current parameter values (not yet validated); R_c
+        follows D (D/2) unless the importer set it."""
+        values = {v.name: self.value(v.name) for v in self.variables if v.causality == "parameter"}
+        return self.physics.LineParameters.from_variables(values, self.n_modes,
+                                                          r_c_follows_d=not self.was_set("R_c"))
 
     def _initial_state(self) -> np.ndarray:
         """From the q_*_start parameters; ParameterError for a value that is not finite or
