@@ -190,7 +190,7 @@ class CoreSlave(Fmi2Slave):
         self._outputs_stale = True   # a get before initialisation ends previews them
         guard = exit_guard.last_message()
         if any(words in guard for words in ("nothing applied", "NOT held", "not held")):
-            # the importer may crash at its exit (FMI-NOTES); say so where it can be seen
+            # the importer may crash at its exit (docs/fmi-notes.md); say so where it can be seen
             self.log(f"{spec.name}: pythonfmu exit guard: {guard}", status=Fmi2Status.warning)
 
     # -- hooks for the FMU modules ---------------------------------------------------------
