@@ -34,7 +34,6 @@ nomenclature.
 """
 from __future__ import annotations
 
-import importlib
 import json
 import math
 import sys
@@ -49,7 +48,8 @@ from pythonfmu import (Boolean, DefaultExperiment, Fmi2Causality, Fmi2Slave, Fmi
 from pythonfmu.enums import Fmi2Status
 
 from . import contract
-from .pythonfmu_workarounds import carried, exit_guard
+from .physics import galloping
+from .pythonfmu_workarounds import exit_guard
 from .pythonfmu_workarounds.fatal import fatal_on_error
 from .variables import Variable
 
@@ -152,18 +152,18 @@ class CoreSlave(Fmi2Slave):
         super().__init__(**kwargs)
         spec = self.spec
         self.modelName = spec.name
-        self.physics = self._physics_package()
-        rules = self.physics.rules
+        self.physics = galloping   # the carried physics package (physics.py)
+        rules = galloping.rules
         self._step_size_ok = rules.function(contract.STEP_SIZE_OK, ("h",), contract.CONSTANTS)
         self._step_starts_now = rules.function(contract.STEP_STARTS_NOW, ("t_call", "t_fmu", "h"),
                                                contract.CONSTANTS)
-        self.version = self.physics.__version__
+        self.version = galloping.__version__
         self.description = spec.description
         start, stop, step = spec.default_experiment
         self.default_experiment = DefaultExperiment(start_time=start, stop_time=stop,
                                                     step_size=step)
         self.config = {**spec.config_defaults, **read_build_config(self.resources)}
-        self.variables: list[Variable] = spec.variables(self.physics, self.config)
+        self.variables: list[Variable] = spec.variables(galloping, self.config)
         self._vr = {v.name: i for i, v in enumerate(self.variables)}
         self._kinds = [v.kind for v in self.variables]
         self._flat = np.array([float(v.start) if v.start is not None and v.kind != "String"
@@ -219,17 +219,6 @@ class CoreSlave(Fmi2Slave):
         """Set the model's dynamic state from :meth:`model_state`'s list."""
 
     # -- values --------------------------------------------------------------------------------
-    def _physics_package(self) -> ModuleType:
-        """The physics this FMU carries in resources/ (or, in development, beside us)."""
-        res = Path(self.resources) if self.resources else None
-        if res is not None and (res / "galloping" / "__init__.py").is_file():
-            return carried.load_package(res / "galloping")
-        return carried.physics_package()
-
-    def physics_module(self, name: str) -> ModuleType:
-        """A submodule of the carried physics package (e.g. 'tower')."""
-        return importlib.import_module(f"{self.physics.__name__}.{name}")
-
     def _block(self, causality: str) -> np.ndarray:
         """A view of _flat over the contiguous block of one causality (empty if none)."""
         where = [i for i, v in enumerate(self.variables) if v.causality == causality]
@@ -327,7 +316,7 @@ class CoreSlave(Fmi2Slave):
         try:
             self._check_table()
             self.model = self.create_model()
-        except self.physics.ParameterError as err:
+        except galloping.ParameterError as err:
             self.log(f"{self.spec.name}: invalid parameter {err}", status=Fmi2Status.error)
             err.already_logged = True
             raise

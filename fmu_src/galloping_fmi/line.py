@@ -14,6 +14,7 @@ import numpy as np
 from pythonfmu.enums import Fmi2Status
 
 from .core import CoreSlave, FmuSpec
+from .physics import galloping
 from .variables import Variable, check_order
 
 
@@ -125,7 +126,7 @@ class GallopingLineAdapter(CoreSlave):
         self.n_modes = int(self.config["n_modes"])
         # build the default model now: this loads (or compiles) the kernel at
         # instantiation, so that the first doStep is not slow
-        self.model = self.physics.GallopingModel(self._parameters())
+        self.model = galloping.GallopingModel(self._parameters())
         self.state = self._initial_state()
         self.model.warm_up()
         self.model.outputs(self.state, self.inputs, self.outputs)
@@ -134,25 +135,26 @@ class GallopingLineAdapter(CoreSlave):
         """LineParameters from the current parameter values (not yet validated); R_c
         follows D (D/2) unless the importer set it."""
         values = {v.name: self.value(v.name) for v in self.variables if v.causality == "parameter"}
-        return self.physics.LineParameters.from_variables(values, self.n_modes,
+        return galloping.LineParameters.from_variables(values, self.n_modes,
                                                           r_c_follows_d=not self.was_set("R_c"))
 
     def _initial_state(self) -> np.ndarray:
         """From the q_*_start parameters; ParameterError for a value that is not finite or
         beyond the model's limits (galloping.line_rules.initial_value_rules)."""
-        names = self.physics.coordinate_names(self.n_modes)
+        names = galloping.coordinate_names(self.n_modes)
         values = {"l": self.model.params.l, **{f"{n}_start": self.value(f"{n}_start") for n in names}}
-        self.physics.parameters.check_rules(self.physics.line_rules.initial_value_rules(self.n_modes),
+        galloping.parameters.check_rules(galloping.line_rules.initial_value_rules(self.n_modes),
                                             values)
         return self.model.initial_state({n: values[f"{n}_start"] for n in names})
 
     def create_model(self):
         with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always", self.physics.parameters.ShallowCableWarning)
+            warnings.simplefilter("always", galloping.parameters.ShallowCableWarning)
             params = self._parameters().validate()
-        for warning in caught:
+            # (the model validates again: its warning is the same, and not shown twice)
+            model = self.model if params == self.model.params else galloping.GallopingModel(params)
+        for warning in caught[:1]:
             self.log(f"{self.spec.name}: {warning.message}", status=Fmi2Status.warning)
-        model = self.model if params == self.model.params else self.physics.GallopingModel(params)
         self.model = model
         self._flat[self._vr["R_c"]] = params.R_c_effective   # getReal shows the arm in use
         self.state = self._initial_state()

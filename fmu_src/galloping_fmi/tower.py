@@ -7,7 +7,6 @@ s.10, ``galloping.tower``). Its outputs are named to connect directly to a line 
 """
 from __future__ import annotations
 
-import importlib
 import math
 
 from dataclasses import fields
@@ -15,6 +14,7 @@ from dataclasses import fields
 import numpy as np
 
 from .core import CoreSlave, FmuSpec
+from .physics import tower as T
 from .variables import Variable, check_order
 
 _AXES = (("x", "longitudinal (+x, along the line)"), ("y", "vertical (+y up)"),
@@ -27,7 +27,6 @@ def tower_variables(physics, config: dict) -> list[Variable]:
     """Inputs F1_x..F2_z [N], outputs u, v, w and their rates and accelerations, then the
     parameters of ``galloping.tower.TowerParameters``, with the defaults of a tower between
     two default spans (``TowerParameters.for_spans()``: their static forces and stiffness)."""
-    T = importlib.import_module(f"{physics.__name__}.tower")
     p = T.TowerParameters.for_spans()   # a tower between two default spans
     ranges = T.TOWER_RANGES
     V = []
@@ -80,7 +79,6 @@ class TowerAdapter(CoreSlave):
     """FMI 2.0 co-simulation slave of one tower top."""
 
     def create_model(self):
-        T = self.physics_module("tower")
         params = T.TowerParameters(**{f.name: self.value(f.name) for f in fields(T.TowerParameters)})
         model = T.TowerModel(params)
         self.state = model.initial_state()
@@ -95,7 +93,7 @@ class TowerAdapter(CoreSlave):
 
     def _input_violation(self) -> str | None:
         """None, or the first input force that is not finite or beyond INPUT_FORCE_MAX."""
-        for name, value in zip(self.physics_module("tower").INPUT_NAMES, self.inputs.tolist()):
+        for name, value in zip(T.INPUT_NAMES, self.inputs.tolist()):
             if not math.isfinite(value):
                 return f"input {name} = {value!r}: must be finite"
             if abs(value) > INPUT_FORCE_MAX:

@@ -7,13 +7,13 @@ time alone: the same parameters give the same wind with any step and after any r
 """
 from __future__ import annotations
 
-import importlib
 import math
 import os
 from dataclasses import fields
 from pathlib import Path
 
 from .core import CoreSlave, FmuSpec
+from .physics import wind as W
 from .variables import Variable
 
 #: FMU description and unit of each WindParameters field.
@@ -38,7 +38,6 @@ _KIND = {int: "Integer", str: "String", float: "Real"}
 
 def wind_variables(physics, config: dict) -> list[Variable]:
     """Output U [m/s], then the parameters of ``galloping.wind.WindParameters``."""
-    W = importlib.import_module(f"{physics.__name__}.wind")
     p = W.WindParameters()
     V = [Variable("U", "output", "m/s", "Wind speed normal to the span, toward +z (>= 0)")]
     for f in fields(W.WindParameters):
@@ -56,7 +55,6 @@ class WindGustAdapter(CoreSlave):
     """FMI 2.0 co-simulation slave of a wind-speed source."""
 
     def create_model(self):
-        W = self.physics_module("wind")
         values = {f.name: self.value(f.name) for f in fields(W.WindParameters)}
         values["series_file"] = self._resolve(values["series_file"])
         return W.WindModel(W.WindParameters(**values))

@@ -14,7 +14,7 @@ as fmpy's reader and libcosim's parser, which matches literal prefixes, expect):
 * one component-level ``ssd:ParameterBinding`` per component, ``resources/<instance>.ssv``,
   with every parameter of the FMU under its own variable name (plus the zeroed unused
   tower inputs). A *system-level* binding with ``component.variable`` names would pass
-  fmpy's reader but libcosim silently ignores it (FMI-NOTES.md), hence component level;
+  fmpy's reader but libcosim silently ignores it (docs/fmi-notes.md), hence component level;
 * ``ssd:DefaultExperiment startTime stopTime`` [s] with libcosim's annotation
   ``com.opensimulationplatform`` / ``osp:FixedStepAlgorithm baseStepSize`` [s] (libcosim's
   ssp_parser reads it; other importers ignore the annotation; fmpy has no step in the
