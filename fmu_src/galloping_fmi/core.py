@@ -79,6 +79,7 @@ class FmuSpec:
     variables : ``(physics package, build config) -> list[Variable]``: the variable table
     documentation : ((title, text), ...) sections of the documentation page
     default_experiment : (start [s], stop [s], step [s])
+    rules : build config -> the rules that depend on other quantities
     """
 
     name: str
@@ -89,6 +90,9 @@ class FmuSpec:
     documentation: tuple = ()
     default_experiment: tuple = (0.0, 600.0, 0.01)
     config_defaults: dict = field(default_factory=dict)
+    #: ``build config -> (galloping.rules.Rule, ...)``: the rules that depend on other
+    #: quantities (listed on the documentation page; None: the FMU has none)
+    rules: Callable[[dict], tuple] | None = None
 
     def variable_table(self, physics: ModuleType, config: dict | None = None) -> list:
         """The variable table for a build configuration (defaults filled in)."""

@@ -43,6 +43,24 @@ def nomenclature_markdown(variables: list[Variable]) -> str:
     return "\n".join(rows)
 
 
+def _rules_html(rules) -> str:
+    """The rules that depend on other quantities, as a table (galloping.rules.Rule)."""
+    esc = html.escape
+    rows = []
+    for r in rules:
+        used = " ".join([r.holds] + [e for _, e in r.terms])
+        where = "; ".join([f"{name} = {expression}" for name, expression in r.terms]
+                          + [f"{name} = {value:g}" for name, value in r.constants if name in used])
+        rows.append(f"<tr><td><code>{esc(r.name)}</code></td><td><code>{esc(r.holds)}</code>"
+                    f"{'<br>where ' + esc(where) if where else ''}</td><td>{r.severity}</td>"
+                    f"<td>{esc(r.meaning)}</td></tr>")
+    return ("<h2>Rules that depend on other quantities</h2><p>Checked after each variable's "
+            "own range (min and max in the variable table below); the first that fails is reported, by name. Both the "
+            "pythonfmu and the native build check these same rules.</p>\n<table><tr><th>variable"
+            "</th><th>must hold</th><th>if not</th><th>meaning</th></tr>\n" + "\n".join(rows)
+            + "\n</table>")
+
+
 def documentation_html(spec, variables: list[Variable], version: str, config: dict,
                        title: str | None = None, status_note: str = STATUS_NOTE,
                        host_note: str | None = None, built_with: str = "built with pythonfmu") -> str:
@@ -57,6 +75,8 @@ def documentation_html(spec, variables: list[Variable], version: str, config: di
     variant = "".join(f", {k} = {v}" for k, v in sorted(config.items()))
     sections = "\n".join(f"<h2>{esc(title)}</h2><pre>{esc(text)}</pre>"
                          for title, text in spec.documentation)
+    if spec.rules is not None:
+        sections += "\n" + _rules_html(spec.rules({**spec.config_defaults, **config}))
     return f"""<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8"><title>{esc(title)} FMU</title>
 <style>body{{font-family:sans-serif;max-width:60em;margin:2em auto}}td,th{{border-bottom:1px solid #ccc;padding:2px 6px;text-align:left}}pre{{background:#f4f4f4;padding:1em;overflow-x:auto;white-space:pre-wrap}}</style>

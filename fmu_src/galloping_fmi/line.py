@@ -210,6 +210,9 @@ SPEC = FmuSpec(
                  "in-plane, out-of-plane and torsional modes, dynamic tension and "
                  "quasi-steady aerodynamics (see documentation/index.html). Angles in radians."),
     variables=line_variables, config_defaults={"n_modes": 2},
+    rules=lambda config: (galloping.line_rules.PARAMETER_RULES
+                          + galloping.line_rules.initial_value_rules(int(config["n_modes"]))
+                          + galloping.line_rules.INPUT_RULES),
     documentation=(("Equations in brief", EQUATIONS),
                    ("Default aerodynamic coefficients and eccentricity", AERO_NOTE)),
     default_experiment=(0.0, 600.0, 0.01))
