@@ -732,8 +732,8 @@ if __name__ != "__main__":
         assert r["terminated"] == [OK, 0]
 
     def test_discard_status_does_not_depend_on_logging(fmu):
-        """With loggingOn = fmi2False the status is the same; pythonfmu 0.7.0 then calls no
-        logger at all (the README says messages need logging on)."""
+        """With loggingOn = fmi2False the status is the same (pythonfmu 0.7.0 itself then
+        calls no logger; the message arrives all the same, see tests/test_refusals.py)."""
         r = _grouped(fmu, "discard_without_logging")
         assert r["status"] == DISCARD
 

@@ -49,6 +49,7 @@ from pythonfmu import (Boolean, DefaultExperiment, Fmi2Causality, Fmi2Slave, Fmi
 from pythonfmu.enums import Fmi2Status
 
 from .pythonfmu_workarounds import carried, exit_guard
+from .pythonfmu_workarounds.importer_log import ImporterLog
 from .pythonfmu_workarounds.fatal import fatal_on_error
 from .variables import Variable
 
@@ -153,6 +154,7 @@ class CoreSlave(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
+        self._importer_log = ImporterLog.attach(kwargs.get("logger"), self.instance_name)
         spec = self.spec
         self.modelName = spec.name
         self.physics = self._physics_package()
@@ -263,8 +265,17 @@ class CoreSlave(Fmi2Slave):
     def log(self, msg: str, status=Fmi2Status.ok, category=None, debug=None):
         """pythonfmu's log with '%' escaped: pythonfmu 0.7.0 hands the text to the
         importer's logger as its printf format, and a '%' from a value (a file name such
-        as wind_100%.csv) then made the host read arguments that do not exist (a crash)."""
-        super().log(str(msg).replace("%", "%%"), status=status, category=category)
+        as wind_100%.csv) then made the host read arguments that do not exist (a crash).
+        A warning or worse goes straight to the importer's logger while its logging is off
+        (FMI 2.0: loggingOn governs debug messages; pythonfmu 0.7.0 would drop it, see
+        ``pythonfmu_workarounds.importer_log``)."""
+        text = str(msg).replace("%", "%%")
+        importer = getattr(self, "_importer_log", None)
+        if importer is not None and status >= Fmi2Status.warning:
+            category = category or f"logStatus{Fmi2Status(status).name.capitalize()}"
+            if importer.send(status, category, text):
+                return
+        super().log(text, status=status, category=category)
 
     # -- initialisation ----------------------------------------------------------------------
     def _refuse_call(self, call: str, rule: str):

@@ -9,13 +9,17 @@ version it was written for (:func:`applies`):
   of its ``PyState`` at exit, one foreign reference released per instantiate);
 - ``fatal``: the export library releases its references twice after a Python exception
   (``cleanPyObject()`` on the error path and again in ``fmi2FreeInstance``);
+- ``importer_log``: the export library calls the importer's logger only while debug
+  logging is on, so with ``loggingOn`` false (fmpy's default) warnings, discards and
+  errors vanished; it hands those to the importer's callback itself;
 - ``carried``: pythonfmu keeps the FMU's modules in ``sys.modules`` and puts
   ``resources/`` on ``sys.path``, so an FMU would run the host's version of a package it
   carries; it imports the carried packages under content-derived names instead.
 
-When they can go: ``exit_guard`` and ``fatal`` once a pythonfmu release fixes the export
-library (then :func:`applies` turns them off by itself, since the version differs, and the
-exit tests show whether the new release is clean); ``carried`` stays as long as an FMU
+When they can go: ``exit_guard``, ``fatal`` and ``importer_log`` once a pythonfmu release
+fixes the export library (then :func:`applies` turns them off by itself, since the version
+differs, and the exit tests and ``tests/test_refusals.py`` show whether the new release is
+clean); ``carried`` stays as long as an FMU
 must run its own copy of the physics inside a host that imports another.
 This package imports only the standard library.
 """
