@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Iterable, Mapping, Sequence
 
 import numpy as np
+from fmpy.fmi1 import FMICallException
 
 from galloping import limit_cycle_amplitude
 
@@ -28,12 +29,41 @@ def simulate(fmu: Path | str, stop_time: float = 600.0, step: float = 0.01,
              inputs: np.ndarray | None = None, outputs: Sequence[str] | None = None,
              **fmpy_options):
     """fmpy.simulate_fmu of a co-simulation FMU; the communication step is ``step`` [s].
-    Returns fmpy's structured result array (field 'time' [s] and one per output)."""
-    from fmpy import simulate_fmu
+    Returns fmpy's structured result array (field 'time' [s] and one per output).
 
-    return simulate_fmu(str(fmu), stop_time=stop_time, output_interval=step,
-                        start_values=dict(start_values or {}), input=inputs,
-                        output=list(outputs) if outputs else None, **fmpy_options)
+    Raises :class:`~galloping_cosim.fmu_log.FmuRefusal` (fmpy's ``FMICallException``)
+    quoting the FMU's messages when the FMU refuses a call (fmpy raises) or discards a step
+    and stops the run before ``stop_time`` (fmpy would return the rows up to there and
+    say nothing): "GallopingLine: fmi2DoStep failed with status 2 (discard): GallopingLine
+    at t = 0 s: input U = -1.0: must be in [0, 150] m/s (...)". Warnings are printed as
+    fmpy prints them; a ``logger`` in ``fmpy_options`` gets every message too.
+    """
+    from fmpy import read_model_description, simulate_fmu
+
+    from . import fmu_log
+
+    if fmpy_options.get("model_description") is None:
+        fmpy_options["model_description"] = read_model_description(
+            str(fmu), validate=fmpy_options.get("validate", True))
+    model = fmpy_options["model_description"].modelName
+    log = fmu_log.MessageLog(model, echo=(0, fmu_log.WARNING))   # ok (debug) and warnings
+    logger = log.fmpy_logger(fmpy_options.pop("logger", None))
+    try:
+        result = simulate_fmu(str(fmu), stop_time=stop_time, output_interval=step,
+                              start_values=dict(start_values or {}), input=inputs,
+                              output=list(outputs) if outputs else None, logger=logger,
+                              **fmpy_options)
+    except FMICallException as error:
+        raise log.refusal(error) from error
+    finally:
+        fmu_log.reinstall()
+    refused = [m for m in log.messages if m[0] >= fmu_log.DISCARD]
+    if refused and stop_time is not None and len(result) \
+            and result["time"][-1] < float(stop_time) - 0.5 * float(step or 0.0):
+        raise fmu_log.FmuRefusal("fmi2DoStep", max(m[0] for m in refused), model, log.messages)
+    for status, text in refused:   # a refusal the run got over: say it all the same
+        print(f"[{fmu_log.label(status).upper()}] {text}")
+    return result
 
 
 def amplitude_table(result, keep_from: float, names: Iterable[str]) -> dict[str, float]:
