@@ -25,8 +25,9 @@ then fmi2Fatal is returned; an input the model refuses (for the line: a non-fini
 negative wind), a non-positive step, a step that does not start at the current time or a
 diverging state make fmi2DoStep return fmi2Discard with a message, and the state stays at the
 last good communication point. Parameters set after initialisation are ignored with a
-warning. Warnings, discards and errors reach the importer's logger with logging on or off;
-debug messages only when it is on (fmpy: debug_logging=True)."""
+warning. Warnings, discards and errors reach the importer's logger with logging on or off
+(on Linux x86-64; elsewhere only with logging on); debug messages only when it is on (fmpy:
+debug_logging=True)."""
 
 def _fmt(v: Variable) -> str:
     if v.start is None:
