@@ -42,8 +42,7 @@ from galloping.linear import natural_frequencies
 from galloping_cosim.analysis import dominant_frequency, limit_cycle_drift
 from galloping_cosim.build import ensure_fmu
 from galloping_cosim.results import simulate
-from galloping_cosim.scenario import Scenario, progress_line
-from galloping_cosim.sweep import parse_speeds
+from galloping_cosim.scenario import Scenario, mode_list, progress_line, speeds
 
 DEFAULT_SPEEDS = (3.0, 5.0, 9.0, 12.0)
 DEFAULT_MODES = (1, 2, 4, 8)
@@ -214,9 +213,9 @@ def _plot(sc, rows, speeds, modes, ref_n, keep):
 
 
 def _options(parser):
-    parser.add_argument("--speeds", type=parse_speeds, default=None,
+    parser.add_argument("--speeds", type=speeds, default=None,
                         help="comma list or start:stop:step [m/s] (default 3,5,9,12)")
-    parser.add_argument("--modes", type=lambda s: [int(x) for x in s.split(",")], default=None,
+    parser.add_argument("--modes", type=mode_list, default=None,
                         help="comma list of N (default 1,2,4,8)")
 
 

@@ -13,6 +13,7 @@ from pathlib import Path
 
 from galloping_cosim.build import ensure_fmu
 from galloping_cosim.results import Stopwatch, amplitude_table, results_dir, save_csv, simulate
+from galloping_cosim.scenario import check_out, check_times, failing_clearly, number
 
 MODAL = ["q_v1", "q_v2", "q_w1", "q_w2", "q_theta1", "q_theta2"]
 SPAN = ["v_l2", "w_l2", "v_3l4", "w_3l4", "theta_3l4", "tau", "FA_y", "alpha_l2"]
@@ -76,13 +77,19 @@ def plot(result, U, path, show=False):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--U", type=float, default=5.0, help="wind speed [m/s]")
-    ap.add_argument("--stop-time", type=float, default=600.0, help="simulated time [s]")
-    ap.add_argument("--step", type=float, default=0.01, help="communication step [s]")
+    ap.add_argument("--U", type=number("m/s"), default=5.0,
+                    help="wind speed [m/s] (the FMU refuses one out of its range)")
+    ap.add_argument("--stop-time", type=number("s", above=0), default=600.0,
+                    help="simulated time [s]")
+    ap.add_argument("--step", type=number("s", above=0), default=0.01,
+                    help="communication step [s]")
     ap.add_argument("--out", default=None, help="output folder (default results/)")
     ap.add_argument("--show", action="store_true", help="show the plot window")
     a = ap.parse_args(argv)
-    run(a.U, a.stop_time, a.step, a.out, a.show)
+    check_out(ap, results_dir() if a.out is None else a.out)
+    check_times(ap, vars(a))
+    with failing_clearly(ap):   # the FMU refuses U: its message, exit code 2
+        run(a.U, a.stop_time, a.step, a.out, a.show)
 
 
 if __name__ == "__main__":

@@ -53,7 +53,7 @@ from galloping_cosim.analysis import (amplitude_spectrum, classify_orbit, limit_
                                       peaks_of, span_envelope, spectral_peaks)
 from galloping_cosim.build import ensure_fmu
 from galloping_cosim.results import simulate
-from galloping_cosim.scenario import Scenario
+from galloping_cosim.scenario import Scenario, number
 
 #: the paper's two frequencies at 3l/4 at 5 m/s [Hz]
 PAPER_FREQUENCIES = (0.550, 0.909)
@@ -298,7 +298,7 @@ def _plot_orbits(sc, kept, orbits, U, result, transient):
 
 
 def _options(parser):
-    parser.add_argument("--U", type=float, default=5.0, help="wind speed [m/s] (default 5)")
+    parser.add_argument("--U", type=number("m/s"), default=5.0, help="wind speed [m/s] (default 5)")
 
 
 if __name__ == "__main__":

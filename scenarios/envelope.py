@@ -57,8 +57,7 @@ from galloping import LineParameters, coordinate_names, static_configuration
 from galloping_cosim.analysis import limit_cycle_drift, principal_axes, span_major_axis
 from galloping_cosim.build import ensure_fmu
 from galloping_cosim.results import simulate
-from galloping_cosim.scenario import Scenario, progress_line
-from galloping_cosim.sweep import parse_speeds
+from galloping_cosim.scenario import Scenario, progress_line, speeds
 
 DEFAULT_SPEEDS = tuple(float(u) for u in range(1, 17))
 QUICK_SPEEDS = (4.0, 9.0)
@@ -211,7 +210,7 @@ def _plot(sc, rows, traj, refs, sag, D, length, keep):
 
 
 def _options(parser):
-    parser.add_argument("--speeds", type=parse_speeds, default=None,
+    parser.add_argument("--speeds", type=speeds, default=None,
                         help="start:stop:step or a comma list [m/s] (default 1:16:1)")
 
 

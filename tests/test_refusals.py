@@ -134,3 +134,104 @@ def test_a_c_importer_with_logging_off_gets_the_message(line_fmu, tmp_path):
     p = run_c_host_fmus(host, [(unzip_fmu(line_fmu, tmp_path), {"U": -1.0}, ["q_v1"])], 2, 0.05,
                         instances=1)
     assert "fmi2Discard" in p.stderr and U_RULE in p.stderr, (p.returncode, p.stderr[-2000:])
+
+
+# -- the scenarios' command lines -------------------------------------------------------------
+def _script(relative, *args, cwd=None):
+    import subprocess
+    import sys
+
+    from conftest import ROOT
+
+    return subprocess.run([sys.executable, str(ROOT / relative), *args], capture_output=True,
+                          text=True, timeout=300, cwd=cwd)
+
+
+def test_default_run_ends_with_the_fmus_refusal_of_U(tmp_path, line_fmu):
+    (tmp_path / "default_run.csv").write_text("kept\n")   # a result of an earlier run
+    p = _script("scenarios/default_run.py", "--U", "-1", "--stop-time", "0.2", "--step", "0.05",
+                "--out", str(tmp_path))
+    assert p.returncode == 2, (p.stdout, p.stderr)
+    assert "Traceback" not in p.stderr and "keep_from" not in p.stderr, p.stderr
+    last = p.stderr.strip().splitlines()[-1]
+    assert last.startswith("default_run.py: error: ") and U_RULE in last, p.stderr
+    assert (p.stdout + p.stderr).count("U = -1.0") == 1, (p.stdout, p.stderr)   # said once
+    assert (tmp_path / "default_run.csv").read_text() == "kept\n"   # nothing lost
+    assert sorted(f.name for f in tmp_path.iterdir()) == ["default_run.csv"]
+
+
+SCRIPTS = ["amplitude_sweep", "convergence", "default_run", "double_mode", "envelope", "gust",
+           "onset_map", "storm", "tower_coupled", "wind_sweep"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("script", SCRIPTS)
+def test_every_scenario_refuses_an_unwritable_out_before_running(script):
+    p = _script(f"scenarios/{script}.py", "--out", "/proc/forbidden/x")
+    assert p.returncode == 2, (p.stdout, p.stderr)
+    assert "Traceback" not in p.stderr, p.stderr
+    assert p.stderr.strip().splitlines()[-1] == (
+        f"{script}.py: error: argument --out: '/proc/forbidden/x': cannot write there "
+        "(No such file or directory)"), p.stderr
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("script,args,words", [
+    ("default_run", ["--stop-time", "-5"], "argument --stop-time: -5.0 s: must be > 0 s"),
+    ("default_run", ["--step", "2", "--stop-time", "1"], "argument --step: 2.0 s: must be <= --stop-time"),
+    ("double_mode", ["--U", "fast"], "argument --U: 'fast': not a number"),
+    ("amplitude_sweep", ["--step", "0"], "argument --step: 0.0 s: must be > 0 s"),
+    ("amplitude_sweep", ["--workers", "0"], "argument --workers: 0: must be >= 1"),
+    ("amplitude_sweep", ["--keep-from", "700"], "keep_from = 700.0: must be in [0, stop_time = 600.0)"),
+    ("convergence", ["--modes", "1,0"], "argument --modes: 0: must be >= 1 and <= 64"),
+    ("envelope", ["--speeds", "1:5:0"], "argument --speeds: step 0.0 in '1:5:0': must be > 0"),
+    ("envelope", ["--speeds", "3,200"], f"argument --speeds: U = 200.0 m/s in '3,200': must be in [0, {INPUT_U_MAX:g}] m/s"),
+    ("wind_sweep", ["--speeds", "-1"], "argument --speeds: U = -1.0 m/s in '-1': must be in [0,"),
+    ("wind_sweep", ["--modes", "0"], "argument --modes: 0: must be >= 1 and <= 64"),
+    ("wind_sweep", ["--out", "/proc"], "argument --out: '/proc': cannot write there (it is a folder"),
+])
+def test_a_bad_option_is_one_clear_line(tmp_path, script, args, words):
+    out = [] if "--out" in args else ["--out", str(tmp_path / "out")]
+    p = _script(f"scenarios/{script}.py", *out, *args)
+    assert p.returncode == 2, (p.stdout, p.stderr)
+    assert "Traceback" not in p.stderr, p.stderr
+    assert words in p.stderr.strip().splitlines()[-1], p.stderr
+
+
+def test_the_shared_command_line_refuses_clearly(tmp_path, capsys):
+    from galloping_cosim.scenario import Scenario
+
+    ran = []
+    with pytest.raises(SystemExit) as exit_:
+        Scenario.main(lambda **a: ran.append(a), "doc", ["--out", "/proc/forbidden"])
+    assert exit_.value.code == 2 and not ran
+    assert "argument --out: '/proc/forbidden': cannot write there" in capsys.readouterr().err
+
+    def unwritable(**_):
+        raise PermissionError(13, "Permission denied", str(tmp_path / "a.csv"))
+
+    with pytest.raises(SystemExit) as exit_:
+        Scenario.main(unwritable, "doc", ["--out", str(tmp_path)])
+    assert exit_.value.code == 1
+    assert capsys.readouterr().err.endswith(f"error: {tmp_path / 'a.csv'}: Permission denied\n")
+
+    def refused(**_):
+        raise fmu_log.FmuRefusal("fmi2DoStep", DISCARD, "M", [(DISCARD, "M: input U = -1.0: no")])
+
+    with pytest.raises(SystemExit) as exit_:
+        Scenario.main(refused, "doc", ["--out", str(tmp_path)])
+    assert exit_.value.code == 2
+    assert capsys.readouterr().err.endswith(
+        "error: M: fmi2DoStep failed with status 2 (discard): M: input U = -1.0: no\n")
+
+
+def test_a_failed_write_keeps_the_earlier_file(tmp_path):
+    from galloping_cosim.scenario import Scenario
+
+    sc = Scenario("x", tmp_path)
+    sc.save_json({"a": 1}, "summary.json")
+    before = (tmp_path / "summary.json").read_text()
+    with pytest.raises(TypeError):
+        sc.save_json({"a": object()}, "summary.json")   # not JSON: fails half-way
+    assert (tmp_path / "summary.json").read_text() == before
+    assert sorted(f.name for f in tmp_path.iterdir()) == ["summary.json"]   # no .part left

@@ -14,6 +14,15 @@ its closing summary.
     if __name__ == "__main__":
         Scenario.main(run, __doc__)               # --out DIR, --quick
 
+The command line refuses what cannot work before any run, with one line naming the option,
+the value and the allowed range, and exit code 2 (argparse's): a number out of its range
+(:func:`number`, :func:`speeds`, :func:`mode_list`), an output folder that cannot be
+written (:func:`check_out`), times that do not fit together (:func:`check_times`). A
+refusal during the run (the FMU refuses a value: its message, from
+:class:`~galloping_cosim.fmu_log.FmuRefusal` or the master's errors) and a file that cannot
+be written end the same way, without a traceback (:func:`failing_clearly`); what was
+written before stays (every file is written atomically: a temporary file, then a rename).
+
 A scenario is its question, its runs and its figures; the simulation helpers are in
 :mod:`galloping_cosim.results`, :mod:`galloping_cosim.master`, :mod:`galloping_cosim.sweep`
 and :mod:`galloping_cosim.ssp`.
@@ -21,13 +30,16 @@ and :mod:`galloping_cosim.ssp`.
 from __future__ import annotations
 
 import argparse
+import contextlib
+import errno
 import json
+import math
 import os
 import sys
 import tempfile
 import time
 from pathlib import Path
-from typing import Callable, Mapping
+from typing import Callable, Iterator, Mapping
 
 from .results import results_dir, save_csv
 
@@ -58,10 +70,8 @@ class Scenario:
     def save_json(self, data, filename: str) -> Path:
         """A JSON document (the scenario's summary numbers), written atomically."""
         path = self.path(filename)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".part")
-        with os.fdopen(fd, "w") as fh:
+        with _atomic(path) as tmp, open(tmp, "w") as fh:
             json.dump(data, fh, indent=2, sort_keys=True, default=float)
-        os.replace(tmp, path)
         self.files.append(path)
         return path
 
@@ -78,12 +88,15 @@ class Scenario:
         return plt.subplots(rows, cols, **kwargs)
 
     def save_figure(self, fig, filename: str, dpi: int = 110) -> Path:
-        """Save and close a figure in the output folder."""
+        """Save (atomically) and close a figure in the output folder."""
         import matplotlib.pyplot as plt
 
         path = self.path(filename)
-        fig.savefig(path, dpi=dpi)
-        plt.close(fig)
+        try:
+            with _atomic(path) as tmp:
+                fig.savefig(tmp, dpi=dpi, format=path.suffix.lstrip(".") or None)
+        finally:
+            plt.close(fig)
         self.files.append(path)
         return path
 
@@ -121,7 +134,11 @@ class Scenario:
         if extra is not None:
             extra(parser)
         args = vars(parser.parse_args(argv))
-        run(**args)
+        if args["out"] is not None:
+            check_out(parser, args["out"])
+        check_times(parser, args)
+        with failing_clearly(parser):
+            run(**args)
         return 0
 
 
@@ -146,3 +163,136 @@ def progress_line(done: float, total: float, started: float, what: str = "") -> 
     remaining = elapsed * (1.0 - fraction) / fraction if fraction > 0 else float("nan")
     print(f"  {what}{100 * fraction:5.1f} %  elapsed {elapsed:6.1f} s  remaining {remaining:6.1f} s",
           file=sys.stderr, flush=True)
+
+
+# -- the command line: refuse clearly -------------------------------------------------------
+def number(unit: str = "", *, above: float | None = None, at_least: float | None = None,
+           at_most: float | None = None, integer: bool = False) -> Callable[[str], float]:
+    """An argparse ``type``: a finite number (an int when ``integer``) in the range, or the
+    error "argument --step: -1.0 s: must be > 0 s" (exit 2)."""
+    rules = ([f"> {above:g}"] if above is not None else []) + \
+            ([f">= {at_least:g}"] if at_least is not None else []) + \
+            ([f"<= {at_most:g}"] if at_most is not None else [])
+    rule = " and ".join(f"{r} {unit}".rstrip() for r in rules)
+
+    def convert(text: str):
+        try:
+            value = int(text) if integer else float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f"{text!r}: not {'an integer' if integer else 'a number'}") from None
+        ok = math.isfinite(value) and (above is None or value > above) and \
+            (at_least is None or value >= at_least) and (at_most is None or value <= at_most)
+        if not ok:
+            raise argparse.ArgumentTypeError(
+                f"{value!r} {unit}".rstrip() + f": must be {rule or 'finite'}")
+        return value
+
+    convert.__name__ = "integer" if integer else "number"
+    return convert
+
+
+def speeds(text: str) -> list[float]:
+    """An argparse ``type`` for wind speeds [m/s]: '1:20:0.5' (start:stop:step, stop
+    included) or '3,5,8', each in the FMU's input range [0, INPUT_U_MAX]."""
+    from galloping.kernel import INPUT_U_MAX
+
+    from .sweep import parse_speeds
+
+    try:
+        values = parse_speeds(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected start:stop:step or a comma list "
+                                         "of wind speeds [m/s]") from None
+    if not values:
+        raise argparse.ArgumentTypeError(f"{text!r}: no wind speed in it")
+    for u in values:
+        if not (math.isfinite(u) and 0.0 <= u <= INPUT_U_MAX):
+            raise argparse.ArgumentTypeError(f"U = {u!r} m/s in {text!r}: must be in "
+                                             f"[0, {INPUT_U_MAX:g}] m/s")
+    return values
+
+
+def mode_list(text: str) -> list[int]:
+    """An argparse ``type``: '1,2,4' -> [1, 2, 4], each in [1, MAX_MODES] (modes per direction)."""
+    from galloping.parameters import MAX_MODES
+
+    one = number(at_least=1, at_most=MAX_MODES, integer=True)
+    values = [one(x.strip()) for x in text.split(",") if x.strip()]
+    if not values:
+        raise argparse.ArgumentTypeError(f"{text!r}: no number of modes in it")
+    return values
+
+
+def check_out(parser: argparse.ArgumentParser, out: Path | str, option: str = "--out",
+              file: bool = False) -> Path:
+    """Make sure the output folder (or a file's folder, ``file``) exists and can be written,
+    before any run; else the parser's error "argument --out: /proc/x: cannot write there
+    (...)" (exit 2). Nothing in it is touched."""
+    path = Path(out)
+    folder = path.parent if file else path
+    try:
+        if file and path.is_dir():
+            raise IsADirectoryError(errno.EISDIR, "it is a folder, not a file")
+        if not file and path.exists() and not path.is_dir():
+            raise NotADirectoryError(errno.ENOTDIR, "it is a file, not a folder")
+        folder.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=folder):
+            pass
+    except OSError as error:
+        parser.error(f"argument {option}: {str(out)!r}: cannot write there "
+                     f"({error.strerror or error})")
+    return path
+
+
+def check_times(parser: argparse.ArgumentParser, args: Mapping) -> None:
+    """The times given together must fit: 0 < step <= stop_time, keep_from < stop_time
+    (keep_from >= 0), stop_time <= max_stop_time; those not given (None) are not checked."""
+    get = {k: args.get(k) for k in ("stop_time", "step", "keep_from", "max_stop_time")}
+    stop, step, keep, longest = get.values()
+    if stop is not None and step is not None and step > stop:
+        parser.error(f"argument --step: {step!r} s: must be <= --stop-time ({stop!r} s)")
+    if stop is not None and keep is not None and keep >= stop:
+        parser.error(f"argument --keep-from: {keep!r} s: must be < --stop-time ({stop!r} s)")
+    if stop is not None and longest is not None and longest < stop:
+        parser.error(f"argument --max-stop-time: {longest!r} s: must be >= --stop-time "
+                     f"({stop!r} s)")
+
+
+@contextlib.contextmanager
+def failing_clearly(parser: argparse.ArgumentParser) -> Iterator[None]:
+    """Around a scenario's run: a refused value ends the program with "<prog>: error:
+    <message>" and exit code 2, a file that cannot be read or written with its name and
+    reason and exit code 1; no traceback. Refused values: an FMU's refusal (its own
+    message, :class:`~galloping_cosim.fmu_log.FmuRefusal`), the master's
+    ``CoSimulationError``, and a ``ValueError`` (the project's error for a bad value, as
+    in build_fmu.py; the master's ``CouplingError`` is one)."""
+    from .fmu_log import FmuRefusal
+
+    try:
+        yield
+    except (FmuRefusal, ValueError) as error:
+        parser.exit(2, f"{parser.prog}: error: {error}\n")
+    except OSError as error:
+        if error.filename is None:
+            raise
+        parser.exit(1, f"{parser.prog}: error: {error.filename}: {error.strerror or error}\n")
+    except Exception as error:
+        master = sys.modules.get(f"{__package__}.master")
+        if master is None or not isinstance(error, master.CoSimulationError):
+            raise
+        parser.exit(2, f"{parser.prog}: error: {error}\n")
+
+
+@contextlib.contextmanager
+def _atomic(path: Path) -> Iterator[Path]:
+    """A temporary file beside ``path`` that replaces it when the block ends; on an error it
+    is removed and ``path`` stays as it was."""
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".part")
+    os.close(fd)
+    try:
+        yield Path(tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
