@@ -153,17 +153,20 @@ def plot(sc, U, amp, thr, onsets, rerun, unsettled, settings):
 def _options(parser):
     parser.add_argument("--speeds", type=speeds, default=None,
                         help="start:stop:step or a comma list [m/s] (default 0.5:20:0.5)")
-    parser.add_argument("--stop-time", type=number("s", above=0), default=None, help="simulated time [s] (600)")
+    parser.add_argument("--stop-time", type=number("s", above=0), default=None,
+                        help="simulated time [s] (600)")
     parser.add_argument("--keep-from", type=number("s", at_least=0), default=None,
                         help="start of the amplitude window [s] (400)")
     parser.add_argument("--max-stop-time", type=number("s", above=0), default=None,
                         help="longest rerun of a drifting speed [s] (2400)")
-    parser.add_argument("--step", type=number("s", above=0), default=None, help="communication step [s] (0.05)")
+    parser.add_argument("--step", type=number("s", above=0), default=None,
+                        help="communication step [s] (0.05)")
     where = parser.add_mutually_exclusive_group()
     where.add_argument("--scheduler", default=None, help="dask scheduler, tcp://HOST:PORT")
     where.add_argument("--local-cluster", action="store_true", default=None,
                        help="run on a dask LocalCluster")
-    parser.add_argument("--workers", type=number(at_least=1, integer=True), default=None, help="worker processes (default: cores)")
+    parser.add_argument("--workers", type=number(at_least=1, integer=True), default=None,
+                        help="worker processes (default: cores)")
 
 
 if __name__ == "__main__":
