@@ -95,18 +95,22 @@ class ImporterLog:
     def send(self, status: int, category: str, text: str) -> bool:
         """Give ``text`` (a printf format: '%' already doubled) to the importer's logger now,
         when its logging is off; False (nothing sent) when logging is on: the message then
-        goes through pythonfmu's queue, under the importer's categories."""
-        if self.logging_on():
+        goes through pythonfmu's queue, under the importer's categories. Never raises
+        (False: the caller queues the message as pythonfmu would)."""
+        try:
+            if self.logging_on():
+                return False
+            (callbacks,) = struct.unpack("<Q", ctypes.string_at(self._address + _CALLBACKS, _PTR))
+            (function,) = struct.unpack("<Q", ctypes.string_at(callbacks, _PTR))
+            (environment,) = struct.unpack("<Q", ctypes.string_at(callbacks + _ENVIRONMENT, _PTR))
+            if not function:
+                return False
+            _LOGGER_TYPE(function)(environment or None, self._name, int(status),
+                                   category.encode("utf-8") if category else None,
+                                   text.encode("utf-8", "replace"))
+            return True
+        except Exception:  # pragma: no cover - never raise inside an FMU
             return False
-        (callbacks,) = struct.unpack("<Q", ctypes.string_at(self._address + _CALLBACKS, _PTR))
-        function, = struct.unpack("<Q", ctypes.string_at(callbacks, _PTR))
-        (environment,) = struct.unpack("<Q", ctypes.string_at(callbacks + _ENVIRONMENT, _PTR))
-        if not function:
-            return False
-        _LOGGER_TYPE(function)(environment or None, self._name, int(status),
-                               category.encode("utf-8") if category else None,
-                               text.encode("utf-8", "replace"))
-        return True
 
 
 def last_note() -> str:
