@@ -18,7 +18,7 @@ import numpy as np
 
 from galloping_cosim.build import build_fmu
 from galloping_cosim.master import CoSimulation
-from galloping_cosim.ssp import COUPLING, system_description
+from galloping_cosim.system import COUPLING, system_description
 
 #: goal name -> (comparison, limit): the printout and the verdict read this one table
 GOALS = {"coupled / line alone": ("<=", 3.0)}

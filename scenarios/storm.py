@@ -39,7 +39,7 @@ import rainflow
 from galloping.wind import WindModel, WindParameters
 from galloping_cosim.master import CoSimulation
 from galloping_cosim.scenario import Scenario, settings
-from galloping_cosim.ssp import COUPLING, system_description
+from galloping_cosim.system import COUPLING, system_description
 
 COUNTED = ["line.T_A", "line.FA_x", "line.FA_y", "line.FA_z"]
 RECORD = ["wind.U", "line.q_v1", "line.v_l2", "line.w_l2", "line.tau"] + COUNTED[:1] + \

@@ -32,7 +32,7 @@ import numpy as np
 from galloping.tower import TowerParameters
 from galloping_cosim.master import CoSimulation
 from galloping_cosim.scenario import Scenario, settings
-from galloping_cosim.ssp import COUPLING, system_description
+from galloping_cosim.system import COUPLING, system_description
 
 #: rigid towers: k = 1.6e15 N/m, so the line's force changes move them by ~1e-11 m
 RIGID = {f"{q}_{a}": v for a in "xyz" for q, v in (("mass", 1e9), ("f", 200.0), ("xi", 0.7))}
