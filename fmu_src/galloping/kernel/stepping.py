@@ -125,7 +125,7 @@ def substep_count(dt, U, cap):
 # -- the step entries: input check, RK4 sub-steps, outputs ---------------------------------
 @njit(**_JIT)
 def input_ok(u, limit_displacement):
-    """True when every input is finite and in its range (the INPUT_* limits above)."""
+    """True when every input is finite and in its range (the INPUT_* limits of .constants)."""
     for i in range(u.shape[0]):
         if not math.isfinite(u[i]):
             return False
