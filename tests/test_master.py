@@ -14,6 +14,8 @@ system whose exact solution is ``expm(A t) z0`` (4x4), coupled two ways:
 """
 from __future__ import annotations
 
+import copy
+import dataclasses
 import math
 import os
 import re
@@ -509,6 +511,55 @@ def test_integer_and_boolean_connections_follow_the_algorithm(oscillator_dir):
     with system(oscillator_dir, config, order=["b", "a"]) as s:
         s.run(n * 0.1, 0.1, algorithm="gauss-seidel")
         assert (s.get("b.i_in"), s.get("a.i_in")) == (n - 1, n)
+
+
+def test_a_run_reads_the_connections_and_plans_with_a_frozen_dataclass(symmetric, oscillator_dir,
+                                                                       monkeypatch):
+    """run() leaves the public Connection objects as they were (every attribute, none
+    added) and hands the run loop an immutable, typed plan: the residual scales a_c are
+    the given abs_tol by connection text or destination, else 1 (the oscillator declares
+    no nominal)."""
+    from galloping_cosim.master import plan as plan_module, system as system_module
+
+    plans = []
+
+    class SpyRun(system_module.Run):
+        def __init__(self, instances, connections, start_values, plan):
+            plans.append(plan)
+            super().__init__(instances, connections, start_values, plan)
+
+    monkeypatch.setattr(system_module, "Run", SpyRun)
+    connections = list(symmetric.connections)
+    before = [copy.deepcopy(vars(c)) for c in connections]
+    r = symmetric.run(0.2, 0.05, record=RECORD + ["b.x_c"], algorithm="jacobi", extrapolation="linear",
+                      adaptive=dict(tolerance=1e-3, abs_tol={"a.x -> b.x_c": 0.5, "a.v_c": 2.0}))
+    assert len(r) > 1 and np.array_equal(r["b.x_c"], r["a.x"])
+    assert symmetric.connections == connections and all(a is b for a, b in zip(symmetric.connections, connections))
+    assert [vars(c) for c in connections] == before
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        connections[0].text = "a.v -> b.x_c"
+
+    (plan,) = plans
+    assert dataclasses.is_dataclass(plan) and isinstance(plan, plan_module.RunPlan)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        plan.stop_time = 1.0
+    assert isinstance(plan.control, plan_module.StepControl) and plan.fixed is None and plan.schedule is None
+    assert (plan.control.tolerance, plan.control.max_step, plan.control.order) == (1e-3, 0.05, 2)
+    assert plan.records == tuple(RECORD + ["b.x_c"]) and plan.order == ("a", "b")
+    assert plan.updated == (False,) * 4 and plan.extrapolated == (True,) * 4   # Jacobi, Real continuous
+    md = {v.name: v for v in read_model_description(str(oscillator_dir)).modelVariables}
+    assert md["x"].nominal is None and md["v"].nominal is None
+    texts = [c.text for c in connections]
+    scales = {texts[s.connection]: s.scale for s in plan.residual}
+    assert scales == {"a.x -> b.x_c": 0.5, "a.v -> b.v_c": 1.0, "b.x -> a.x_c": 1.0, "b.v -> a.v_c": 2.0}
+
+    plans.clear()
+    symmetric.run(0.25, 0.1)   # fixed steps: two of 0.1 s and a last one of 0.05 s
+    (plan,) = plans
+    assert plan.control is None and plan.residual == ()
+    assert (plan.fixed.count, plan.fixed.step) == (3, 0.1) and plan.fixed.last == pytest.approx(0.05, abs=1e-15)
+    assert plan.updated == (True, True, False, False)   # Gauss-Seidel: b gets a's new values
+    assert [vars(c) for c in connections] == before
 
 
 def test_progress_lines_go_to_stderr(symmetric, capsys):
