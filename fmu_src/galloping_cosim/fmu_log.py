@@ -86,12 +86,12 @@ class MessageLog:
         (fmpy gives it no componentEnvironment), hands other instances' to their owners,
         and calls ``chained`` (the caller's own logger) too. Call :func:`reinstall` after
         simulate_fmu returns."""
-        from .master import _dispatch_log
+        from .master.instances import dispatch_log
 
         def logger(environment, instance_name, status, category, message):
             try:
                 if environment:   # an instance of the master or of a Slave
-                    _dispatch_log(environment, instance_name, status, category, message)
+                    dispatch_log(environment, instance_name, status, category, message)
                     return
                 self.log(status, message.decode("utf-8", "replace") if message else "")
                 if chained is not None:
@@ -110,13 +110,13 @@ def callbacks_for(target) -> tuple:
                            fmi2CallbackFunctions)
     from fmpy.logging import addLoggerProxy
 
-    from .master import _dispatching_logger, _register_log_target
+    from .master.instances import dispatching_logger, register_log_target
 
     callbacks = fmi2CallbackFunctions()
-    callbacks.logger = _dispatching_logger()
+    callbacks.logger = dispatching_logger()
     callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
     callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-    ident = _register_log_target(target)
+    ident = register_log_target(target)
     callbacks.componentEnvironment = ident
     addLoggerProxy(byref(callbacks))
     return callbacks, ident
@@ -124,9 +124,9 @@ def callbacks_for(target) -> tuple:
 
 def forget(ident) -> None:
     """No more messages to the target of :func:`callbacks_for`'s ident."""
-    from .master import _unregister_log_target
+    from .master.instances import unregister_log_target
 
-    _unregister_log_target(ident)
+    unregister_log_target(ident)
 
 
 def reinstall() -> None:
@@ -134,8 +134,8 @@ def reinstall() -> None:
     from fmpy.fmi2 import fmi2CallbackFunctions
     from fmpy.logging import addLoggerProxy
 
-    from .master import _dispatching_logger
+    from .master.instances import dispatching_logger
 
     callbacks = fmi2CallbackFunctions()
-    callbacks.logger = _dispatching_logger()
+    callbacks.logger = dispatching_logger()
     addLoggerProxy(byref(callbacks))

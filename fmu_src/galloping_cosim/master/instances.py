@@ -67,7 +67,7 @@ class Instance:
                                fmi2CallbackFunctions)
 
         callbacks = fmi2CallbackFunctions()
-        callbacks.logger = _dispatching_logger()
+        callbacks.logger = dispatching_logger()
         callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
         callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
         # the FMU passes componentEnvironment back to the logger: it names this instance
@@ -129,7 +129,7 @@ def unregister_log_target(ident) -> None:
     _LOG_TARGETS.pop(ident, None)
 
 
-def _dispatch_log(env, instance_name, status, category, message):
+def dispatch_log(env, instance_name, status, category, message):
     """The process's one fmi2 logger: hands a message to the instance registered as ``env``."""
     try:
         text = message.decode("utf-8", "replace") if message else ""
@@ -144,10 +144,10 @@ def _dispatch_log(env, instance_name, status, category, message):
         pass
 
 
-def _dispatching_logger():
+def dispatching_logger():
     """The one ctypes logger callback of the process (created on first use, never freed)."""
     if not _DISPATCHER:
         from fmpy.fmi2 import fmi2CallbackLoggerTYPE
 
-        _DISPATCHER.append(fmi2CallbackLoggerTYPE(_dispatch_log))
+        _DISPATCHER.append(fmi2CallbackLoggerTYPE(dispatch_log))
     return _DISPATCHER[0]
