@@ -31,6 +31,7 @@ def test_reference_equations_equal_the_kernel_right_hand_side():
         np.testing.assert_allclose(ours, theirs, rtol=1e-10, atol=1e-10 * np.max(np.abs(theirs)))
 
 
+@pytest.mark.slow
 def test_fmu_agrees_with_dop853_to_1e5_of_the_amplitude(line_fmu, tight_reference):
     t, q_ref = tight_reference
     r = simulate_fmu(str(line_fmu), stop_time=T_END, output_interval=DT,
@@ -43,6 +44,7 @@ def test_fmu_agrees_with_dop853_to_1e5_of_the_amplitude(line_fmu, tight_referenc
     assert check["worst_history"] <= 1e-5, check      # and the whole time history
 
 
+@pytest.mark.slow
 def test_package_and_its_fine_step_reference_agree_with_dop853(tight_reference):
     t, q_ref = tight_reference
     for max_step, tolerance in ((0.005, 1e-5), (0.0005, 1e-7)):   # default, 10x smaller
@@ -52,6 +54,7 @@ def test_package_and_its_fine_step_reference_agree_with_dop853(tight_reference):
         assert max(check["worst"], check["worst_history"]) <= tolerance, (max_step, check)
 
 
+@pytest.mark.slow
 def test_the_user_script_tolerance_is_itself_accurate(tight_reference):
     t, q_ref = tight_reference
     _, q = reference.simulate(LineParameters(), U, T_END, DT, START, rtol=1e-8, atol=1e-10)

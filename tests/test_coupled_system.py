@@ -2,6 +2,7 @@
 system description that the SSP writer packs: at rest at zero wind, rigid towers give the
 line alone, flexible towers move with the forces the line puts on them."""
 import numpy as np
+import pytest
 
 from galloping.tower import TowerModel, TowerParameters
 from galloping_cosim.master import CoSimulation
@@ -62,6 +63,7 @@ def test_flexible_towers_move_with_the_forces_of_the_line(fmu_dir, line_fmu, tow
     assert np.max(np.abs(got - moved)) <= 1e-9 * max(1.0, np.max(np.abs(got))) + 1e-12
 
 
+@pytest.mark.slow
 def test_coupling_error_of_the_recommended_scheme_shrinks_with_the_step(fmu_dir, line_fmu,
                                                                          tower_fmu, wind_fmu):
     """COUPLING (Gauss-Seidel, linear extrapolation, consistent points) at 0.01 s and

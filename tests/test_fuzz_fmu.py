@@ -28,6 +28,8 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = pytest.mark.slow   # five fuzzing worker processes and two more FMU builds (~20 s)
+
 ROOT = Path(__file__).resolve().parent.parent
 WORKER = ROOT / "tests" / "fuzz_fmu_worker.py"
 

@@ -48,6 +48,8 @@ from galloping.model import GallopingModel, STATUS_TEXT
 from galloping_fmi.line import GallopingLineAdapter
 from galloping_fmi.tower import TowerAdapter
 
+pytestmark = pytest.mark.slow   # 10 000 hypothesis examples in process (~25 s)
+
 ParameterError = gp.ParameterError
 
 #: examples per run (10 000 in all); derandomize: the same examples in every CI run

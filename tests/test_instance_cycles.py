@@ -12,6 +12,8 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = pytest.mark.slow   # 250 instance cycles per FMU, each FMU in a fresh process (~17 s)
+
 ROOT = Path(__file__).resolve().parent.parent
 BOUND_KIB_PER_CYCLE = 16.0
 

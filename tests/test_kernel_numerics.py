@@ -55,7 +55,7 @@ def test_spectral_radius_of_a_matrix_with_nan_is_inf():
     assert radius(a) == np.inf
 
 
-@pytest.mark.parametrize("n", [*range(1, 65), 100, 200, 1000, 4096])
+@pytest.mark.parametrize("n", [*range(1, 65), 100, 200, 1000, pytest.param(4096, marks=pytest.mark.slow)])
 def test_gauss_legendre_equals_numpy(n):
     x, w = np.empty(n), np.empty(n)
     K.gauss_legendre(n, x, w)

@@ -324,6 +324,7 @@ def test_no_c_compiler_is_a_clear_error_and_the_rest_builds(tmp_path):
     assert (tmp_path / "Tower.fmu").is_file()
 
 
+@pytest.mark.slow
 def test_native_variant_with_four_modes_equals_the_pythonfmu_variant(tmp_path):
     from galloping_cosim.build import build_fmu
     from galloping_native.build import build_native_fmu
@@ -398,6 +399,7 @@ def _outcome(path, values, capsys):
         return "error", capsys.readouterr().out
 
 
+@pytest.mark.slow
 def test_random_parameter_sets_behave_alike_in_both_fmus(line_fmu, native_line_fmu, capsys):
     accepted = refused = 0
     for values in _random_sets(40, seed=2026):

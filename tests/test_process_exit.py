@@ -9,6 +9,8 @@ from exit_helpers import (compile_c_host, parse_c_host_output, run_c_host, run_c
                           run_fmpy_process, unzip_fmu)
 from galloping import GallopingModel, LineParameters
 
+pytestmark = pytest.mark.slow   # fresh fmpy processes and C hosts that load the FMUs (~20 s)
+
 
 def _describe(p):
     return f"rc={p.returncode}\nstdout:\n{p.stdout}\nstderr (tail):\n{p.stderr[-3000:]}"

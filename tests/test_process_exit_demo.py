@@ -34,6 +34,7 @@ def demo(tmp_path_factory):
     return {"fmu": build_exit_demo_fmu(folder), "host": compile_c_host(folder), "folder": folder}
 
 
+@pytest.mark.slow
 def test_fresh_fmpy_processes_exit_cleanly(demo):
     # 6 fresh processes; two of them simulate twice (two binary copies, two instances).
     for repeat in (1, 1, 1, 1, 2, 2):
@@ -44,6 +45,7 @@ def test_fresh_fmpy_processes_exit_cleanly(demo):
         assert "NOT" not in process.stderr and "warning" not in process.stderr, describe(process)
 
 
+@pytest.mark.slow
 def test_c_host_runs_exit_cleanly(demo):
     for _ in range(4):
         process = run_c_host(demo["host"], demo["fmu"], N_STEPS, STEP, demo["folder"])
@@ -53,6 +55,7 @@ def test_c_host_runs_exit_cleanly(demo):
         assert "NOT" not in process.stderr and "warning" not in process.stderr, describe(process)
 
 
+@pytest.mark.slow
 def test_guard_disabled_is_reported_not_asserted(demo):
     """GALLOPING_DISABLE_EXIT_GUARD=1 turns the guard off; the outcome is only printed."""
     off = {GUARD_ENV_VAR: "1"}
@@ -65,6 +68,7 @@ def test_guard_disabled_is_reported_not_asserted(demo):
           "(crash counts: benchmarks/exit_crash_check.py)")
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(shutil.which("strip") is None, reason="needs binutils' strip")
 def test_layout_mismatch_applies_nothing_and_says_so(demo, tmp_path):
     """A binary without its symbol table fails the layout check: nothing is written."""

@@ -287,6 +287,7 @@ def harmonic_histories():
     return runs
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["vB", "wB"])
 def test_harmonic_support_motion_N2_reactions_match_N24(harmonic_histories, name):
     cols = (0, 2) if name == "vB" else (1, 3)               # the excited direction

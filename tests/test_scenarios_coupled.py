@@ -67,6 +67,7 @@ def test_gust_quick(tmp_path, fmus):
     assert not np.array_equal(data["q_v1_gust"], data["q_v1_steady"])
 
 
+@pytest.mark.slow
 def test_tower_coupled_quick(tmp_path, fmus):
     tc = load_script("scenarios/tower_coupled.py")
     result = tc.run(out=tmp_path, quick=True, fmu_dir=fmus)
@@ -113,6 +114,7 @@ def test_tower_coupled_quick(tmp_path, fmus):
     assert e == pytest.approx(result["coupling_error"]["towerA.u"])
 
 
+@pytest.mark.slow
 def test_storm_quick(tmp_path, fmus):
     storm = load_script("scenarios/storm.py")
     result = storm.run(out=tmp_path, quick=True, fmu_dir=fmus)

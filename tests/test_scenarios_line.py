@@ -39,6 +39,7 @@ def numeric_columns(table):
     return [n for n in table.dtype.names if np.issubdtype(table[n].dtype, np.number)]
 
 
+@pytest.mark.slow
 def test_double_mode_quick(tmp_path, in_session_folder):
     dm = in_session_folder(load_script("scenarios/double_mode.py"))
     rep = dm.run(out=tmp_path, quick=True)

@@ -49,6 +49,7 @@ def amplitude_sweep(line_fmu, tmp_path_factory):
     return result, printed, out
 
 
+@pytest.mark.slow
 def test_sweep_writes_its_files_with_finite_amplitudes(amplitude_sweep):
     result, printed, out = amplitude_sweep
     for name in ("amplitude_sweep.csv", "reruns.csv", "amplitude_sweep.png", "summary.json",
@@ -67,6 +68,7 @@ def test_sweep_writes_its_files_with_finite_amplitudes(amplitude_sweep):
     assert "wall time" in printed and result["wall_time_s"] > 0.0
 
 
+@pytest.mark.slow
 def test_printed_windows_and_ratio_equal_those_of_the_csv(amplitude_sweep):
     result, printed, out = amplitude_sweep
     rows = _read(out / "amplitude_sweep.csv")
@@ -85,6 +87,7 @@ def test_printed_windows_and_ratio_equal_those_of_the_csv(amplitude_sweep):
     assert f"max q_v2 / max q_v1: {ratio:.4g}\n" in printed
 
 
+@pytest.mark.slow
 def test_drifting_speeds_were_rerun_until_settled_or_the_cap(amplitude_sweep):
     result, printed, out = amplitude_sweep
     rows = _read(out / "amplitude_sweep.csv")

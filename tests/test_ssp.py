@@ -240,6 +240,7 @@ def test_description_is_checked():
 # ----------------------------------------------------------------------------------------
 # libcosim
 # ----------------------------------------------------------------------------------------
+@pytest.mark.slow
 def test_libcosim_runs_the_described_system(packages, fmus):
     """U = 5 m/s, one span, 10 s at 0.002 s in libcosim, against (a) the Jacobi reference
     loop with libcosim's start-up and (b) the project's master (algorithm="jacobi",
@@ -271,6 +272,7 @@ def test_libcosim_runs_the_described_system(packages, fmus):
 MASTER_RTOL = RTOL_REFERENCE
 
 
+@pytest.mark.slow
 def test_zero_wind_system_stays_at_rest_in_libcosim(fmus, tmp_path):
     path = write_ssp(tmp_path, wind_parameters={"U_mean": 0.0}, line_start=0.0,
                      fmu_dir=fmus, ensure=False)
@@ -300,6 +302,7 @@ def test_zero_wind_system_stays_at_rest_in_the_master(fmus, spans):
         assert np.max(np.abs(data[name])) < 1e-9, name
 
 
+@pytest.mark.slow
 def test_libcosim_says_why_a_run_stops(fmus, tmp_path):
     # a refused step in the middle of the run: a gust that takes the wind beyond the line's
     # input range (U <= 150 m/s)

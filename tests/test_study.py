@@ -44,6 +44,7 @@ def test_wind_sweep_writes_amplitude_and_mean_per_speed_and_coordinate(pool_swee
     assert float(table[0]["keep_from"]) == pytest.approx(20.0 * 2 / 3)
 
 
+@pytest.mark.slow
 def test_dask_local_cluster_gives_identical_numbers(pool_sweep, line_fmu, tmp_path, monkeypatch):
     rows, out = pool_sweep
     monkeypatch.setattr(wind_sweep, "ensure_fmu", lambda name, modes=2: line_fmu)
@@ -75,6 +76,7 @@ def toy_worker(case):
     return {"y": case["x"] ** 2, "z": -case["x"]}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("executor", ["pool", "dask"])
 def test_failing_case_is_recorded_and_the_others_are_kept(tmp_path, capsys, executor):
     out = tmp_path / "study.csv"
@@ -105,6 +107,7 @@ def test_an_interrupted_study_keeps_the_finished_cases(tmp_path):
     assert all(r["status"] == "ok" and float(r["y"]) == float(r["x"]) ** 2 for r in table.values())
 
 
+@pytest.mark.slow
 def test_a_case_that_kills_its_process_fails_alone(tmp_path):
     out = tmp_path / "study.csv"
     cases = [{"x": 1.0}, {"x": 2.0, "crash": True}, {"x": 3.0}, {"x": 4.0}, {"x": 5.0}]
@@ -144,6 +147,7 @@ def _ran(log):
     return sorted(float(x) for x in Path(log).read_text().split()) if Path(log).exists() else []
 
 
+@pytest.mark.slow
 def test_a_rerun_resumes_from_the_cases_done(tmp_path):
     out, log = tmp_path / "study.csv", str(tmp_path / "calls.txt")
     cases = [{"x": float(x), "log": log} for x in (1, 2, 3, 4)]
