@@ -172,6 +172,7 @@ def test_a_rerun_resumes_from_the_cases_done(tmp_path):
     assert _ran(log) == [1.0, 2.0, 3.0, 4.0, 5.0]
 
 
+@pytest.mark.slow
 def test_resume_needs_the_same_fingerprint(tmp_path):
     """A sweep passes the FMU's GUID: results of another build are run again."""
     out, log = tmp_path / "study.csv", str(tmp_path / "calls.txt")

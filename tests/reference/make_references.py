@@ -7,11 +7,11 @@ communication step of the default experiment's ``stepSize`` after another, defau
 parameters and inputs), and every output (causality ``output``, in modelDescription
 order) is stored at every ``OUTPUT_INTERVAL`` seconds: one row per ``OUTPUT_INTERVAL /
 stepSize`` communication steps, so the file stays small while the run keeps the step
-of the default experiment. Values are written with ``%.13g`` (rounding of 5e-14 of the
-value, far below the comparison tolerance of ``tests/test_reference_results.py``).
+of the default experiment. Values are written with ``%.13g`` (rounding of at most 5e-13
+of the value, far below the comparison tolerance of ``tests/test_reference_results.py``).
 
-Run from the repository root (it builds the FMUs from the working tree into a temporary
-folder)::
+Run it with the project installed (it builds the FMUs from the packages Python imports,
+the working tree for an editable install, into a temporary folder)::
 
     python tests/reference/make_references.py            # all of them
     python tests/reference/make_references.py Tower      # some of them
@@ -142,9 +142,12 @@ def compare(names, rows, ref_names, ref_rows, rtol: float, atol_zero: float) -> 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("names", nargs="*", choices=[[], *OUTPUT_INTERVAL], metavar="NAME",
+    parser.add_argument("names", nargs="*", metavar="NAME",
                         help=f"references to write (default: all of {', '.join(OUTPUT_INTERVAL)})")
     names = parser.parse_args(argv).names or list(OUTPUT_INTERVAL)
+    unknown = [n for n in names if n not in OUTPUT_INTERVAL]
+    if unknown:
+        parser.error(f"NAME = {unknown[0]!r}: must be one of {', '.join(OUTPUT_INTERVAL)}")
     with tempfile.TemporaryDirectory(prefix="galloping_reference_") as tmp:
         for name in names:
             fmu = build(name, Path(tmp))
