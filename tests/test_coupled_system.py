@@ -24,8 +24,8 @@ def test_coupled_system_at_zero_wind_stays_at_rest(fmu_dir, line_fmu, tower_fmu,
     record = [f"tower{e}.{c}" for e in "AB" for c in ("u", "v", "w", "v_ddot")] + \
              [f"line.{q}" for q in MODAL]
     r = _coupled(fmu_dir, 60.0, 0.01, record, wind_parameters={"U_mean": 0.0}, line_start=0.0)
-    for name in record:
-        assert np.max(np.abs(r[name])) <= 1e-9, name
+    for name in record:   # the README: at rest, 0 m (the static forces balance exactly)
+        assert np.max(np.abs(r[name])) == 0.0, (name, np.max(np.abs(r[name])))
 
 
 def test_line_between_rigid_towers_equals_the_line_alone(fmu_dir, line_fmu, tower_fmu, wind_fmu):

@@ -26,7 +26,11 @@ def test_eigen_onset_matches_den_hartog(model, onsets):
         f = model.omega_v[k - 1] / (2 * math.pi)
         expected = 8 * math.pi * PARAMS.m * f * xi / (PARAMS.rho_a * PARAMS.D * 6.0)
         assert expected == pytest.approx(den_hartog_onset(PARAMS, f, xi), rel=1e-12)
-        assert onsets[f"v{k}"] == pytest.approx(expected, rel=0.01)
+        # README: the eigen-analysis onset equals the formula to 1e-9. onset_speeds refines
+        # the crossing by Brent's method with xtol = 1e-6 m/s (6e-7 of 1.59 m/s); for a pure
+        # r_y1 line the growth rate is linear in U, so Brent's secant step lands on the root
+        # to round-off (measured: 2e-13 and 5e-14 relative)
+        assert onsets[f"v{k}"] == pytest.approx(expected, rel=1e-9)
     # no out-of-plane or torsional galloping without r_z, r_M
     assert all(onsets[lab] is None for lab in ("w1", "w2", "theta1", "theta2"))
 

@@ -21,11 +21,12 @@ def test_energy_conserved_at_finite_amplitude():
     tau = r["tau"]
     # finite amplitude: the dynamic tension varies by a sizeable fraction of H
     assert np.ptp(tau) > 0.05 * CONSERVATIVE.H
+    assert np.ptp(tau) == pytest.approx(16.5e3, abs=50.0)   # the README: tau varies by 16.5 kN
     # and the tension-energy term matters for the balance
     assert np.max(0.5 * tau**2 * static_configuration(CONSERVATIVE).effective_length
                   / CONSERVATIVE.EA) > 100 * 1e-6 * energy[0]
     drift = np.max(np.abs(energy - energy[0])) / energy[0]
-    assert drift < 1e-6
+    assert drift < 1e-7   # the README: relative drift 9.5e-8 (RK4 at 5 ms over 100 s)
 
 
 def test_energy_is_not_conserved_with_damping():

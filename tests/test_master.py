@@ -228,7 +228,9 @@ def test_convergence_orders_and_table(symmetric):
     print("\n".join(lines))
 
     for label, (_, _, expected) in VARIANTS.items():
-        assert abs(orders[label] - expected) <= 0.3, (label, orders[label])
+        # the README: order 1.00 with held inputs, 2.0 with linear extrapolation (to the
+        # digits given; measured 1.00, 1.00, 2.01, 2.00)
+        assert abs(orders[label] - expected) <= (0.005 if expected == 1 else 0.05), (label, orders[label])
         ratio = estimates[label] / errors[label][0]
         assert abs(ratio - (1 - 10.0 ** -expected)) < 0.1, (label, ratio)
     # linear extrapolation is far more accurate at the same step
@@ -248,10 +250,11 @@ def test_feedthrough_refresh_keeps_second_order(force_displacement):
             orders[(algorithm, refresh)] = observed_order(STEPS, errors)
     print("\nforce-displacement coupling, linear extrapolation, observed order:",
           {f"{a}, refresh={r}": round(o, 2) for (a, r), o in orders.items()})
-    assert abs(orders[("jacobi", True)] - 2) <= 0.3
-    assert abs(orders[("gauss-seidel", True)] - 2) <= 0.3
-    assert abs(orders[("jacobi", False)] - 1) <= 0.3
-    assert abs(orders[("gauss-seidel", False)] - 1) <= 0.3
+    # measured 2.00, 2.00, 1.00, 1.01: held to the README's "2.0" (and 1.0 without refresh)
+    assert abs(orders[("jacobi", True)] - 2) <= 0.05
+    assert abs(orders[("gauss-seidel", True)] - 2) <= 0.05
+    assert abs(orders[("jacobi", False)] - 1) <= 0.05
+    assert abs(orders[("gauss-seidel", False)] - 1) <= 0.05
 
 
 # ----------------------------------------------------------------------------------------

@@ -170,12 +170,13 @@ def test_static_support_shift_reactions_balance_weight_at_N2():
     assert tau > 2000.0
     assert new["FA_x"] == pytest.approx(p.H + tau, rel=1e-12)
     assert new["FB_x"] == pytest.approx(-(p.H + tau), rel=1e-12)
-    assert new["FA_y"] + new["FB_y"] == pytest.approx(-W, rel=1e-9)
-    assert new["FA_y"] == pytest.approx(p.H * st.slope_A, rel=1e-9)
-    assert new["FB_y"] == pytest.approx(-p.H * st.slope_B, rel=1e-9)
+    # the README: weight balanced to 1.6e-14 (measured now: 1.5e-16)
+    assert new["FA_y"] + new["FB_y"] == pytest.approx(-W, rel=1.6e-14)
+    assert new["FA_y"] == pytest.approx(p.H * st.slope_A, rel=1e-13)
+    assert new["FB_y"] == pytest.approx(-p.H * st.slope_B, rel=1e-13)
     assert new["T_A"] == pytest.approx(math.hypot(p.H + tau, p.H * st.slope_A), rel=1e-12)
     miss = old["FA_y"] + old["FB_y"] + W
-    assert abs(miss) > 0.01 * W                    # measured: 1.37 % of the weight
+    assert 0.0136 < abs(miss) / W < 0.0138        # the README: 1.37 % of the weight
     assert 0.17 < abs(miss) / (tau * p.m * p.g * p.l / p.H) < 0.21
 
 

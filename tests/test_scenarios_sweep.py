@@ -171,9 +171,10 @@ def test_onset_map_matches_the_eigen_onsets(tmp_path):
 def test_den_hartog_equals_the_onset_of_a_pure_r_y1_line(tmp_path):
     params = LineParameters(e_r=0.0, aero=AeroCoefficients.zero(r_y1=-6.0))
     result, _ = _run("scenarios/onset_map.py", out=tmp_path, params=params, U_max=8.0)
-    for lab, known in (("v1", 1.58949), ("v2", 3.08335)):        # tests/test_den_hartog.py
-        assert result["den_hartog"][lab] == pytest.approx(known, abs=1e-5)
-        assert result["onset_speeds"][lab] == pytest.approx(result["den_hartog"][lab], rel=1e-6)
+    for lab, known in (("v1", 1.58949), ("v2", 3.08335)):   # the README's figures, 5 decimals
+        assert result["den_hartog"][lab] == pytest.approx(known, abs=5e-6)
+        # the README: eigen-analysis = formula to 1e-9 (tests/test_den_hartog.py says why)
+        assert result["onset_speeds"][lab] == pytest.approx(result["den_hartog"][lab], rel=1e-9)
         assert result["grid_onsets"][lab] == pytest.approx(result["den_hartog"][lab], abs=0.01)
     assert all(result["grid_onsets"][lab] is None for lab in ("w1", "w2", "theta1", "theta2"))
     rows = _read(tmp_path / "onset_map.csv")

@@ -28,7 +28,9 @@ RECORD = ["line.q_v1", "line.tau", "towerA.v"]
 #: Initialization Mode; the master: Gauss-Seidel passes after it until they settle). A
 #: changed value gives far more (over 5 s at 0.01 s: +1 % on the line's xi_v1 -> 6e-6..1.8e-4;
 #: +0.1 % on towerA's F2_y_static -> 1e-5..2e-3).
-RTOL_REFERENCE = 1e-6
+#: The README's figure: libcosim equals the master (Jacobi) to 7e-8. (fmpy's simulate_ssp
+#: equals the Jacobi loop with its own start-up bit for bit, as galloping_cosim.ssp says.)
+RTOL_LIBCOSIM = 7e-8
 
 
 @pytest.fixture(scope="session")
@@ -244,7 +246,7 @@ def test_description_is_checked():
 def test_libcosim_runs_the_described_system(packages, fmus):
     """U = 5 m/s, one span, 10 s at 0.002 s in libcosim, against (a) the Jacobi reference
     loop with libcosim's start-up and (b) the project's master (algorithm="jacobi",
-    refresh_feedthrough=False: libcosim's classical scheme), both to RTOL_REFERENCE.
+    refresh_feedthrough=False: libcosim's classical scheme), both to RTOL_LIBCOSIM.
 
     0.002 s keeps the test short; classical Jacobi needs 0.001 s for an accurate result of
     this system (galloping_cosim.ssp's docstring): this compares masters on one system.
@@ -259,17 +261,14 @@ def test_libcosim_runs_the_described_system(packages, fmus):
     ref = jacobi_reference(d, paths, 10.0, 0.002, RECORD, startup="libcosim")
     np.testing.assert_allclose(lib["time"], ref["time"], rtol=0, atol=1e-9)
     for name in RECORD:
-        assert _relative_error(lib[name], ref[name]) <= RTOL_REFERENCE, name
+        assert _relative_error(lib[name], ref[name]) <= RTOL_LIBCOSIM, name
     with CoSimulation(**d.coupling_arguments(fmus, ensure=False)) as system:
         result = system.run(10.0, 0.002, record=RECORD, algorithm="jacobi",
                             refresh_feedthrough=False, progress=False)
     master = result.data[1:]  # the master also records t = 0
     np.testing.assert_allclose(master["time"], lib["time"], rtol=0, atol=1e-9)
     for name in RECORD:
-        assert _relative_error(master[name], lib[name]) <= MASTER_RTOL, name
-
-
-MASTER_RTOL = RTOL_REFERENCE
+        assert _relative_error(master[name], lib[name]) <= RTOL_LIBCOSIM, name
 
 
 @pytest.mark.slow
@@ -281,8 +280,8 @@ def test_zero_wind_system_stays_at_rest_in_libcosim(fmus, tmp_path):
         lib = run_ssp_libcosim(path, 20.0, 0.01, record=record)
     except SspRunError as err:
         raise AssertionError(f"the system at rest did not even run to the end: {err}") from err
-    for name in record[:-1]:
-        assert np.max(np.abs(lib[name])) < 1e-9, name
+    for name in record[:-1]:   # the README: at rest, 0 m, in libcosim too
+        assert np.max(np.abs(lib[name])) == 0.0, (name, np.max(np.abs(lib[name])))
 
 
 @pytest.mark.parametrize("spans", [None, 2])
@@ -298,8 +297,8 @@ def test_zero_wind_system_stays_at_rest_in_the_master(fmus, spans):
     with CoSimulation(**d.coupling_arguments(fmus, ensure=False)) as system:
         data = system.run(20.0, 0.01, record=record, algorithm="jacobi", progress=False).data
     assert len(data) == 2001
-    for name in record:
-        assert np.max(np.abs(data[name])) < 1e-9, name
+    for name in record:   # exactly: the README's 0 m
+        assert np.max(np.abs(data[name])) == 0.0, (name, np.max(np.abs(data[name])))
 
 
 @pytest.mark.slow
@@ -329,7 +328,7 @@ def test_libcosim_says_why_a_run_stops(fmus, tmp_path):
 def test_fmpy_simulate_ssp_runs_with_its_documented_start_up(packages, fmus, tmp_path):
     """fmpy's simulate_ssp runs the package (with the bound values applied by
     run_ssp_fmpy) and equals a Jacobi loop with *its* start-up (every input 0 in the
-    first step) to RTOL_REFERENCE; that start-up releases each tower from its static
+    first step) bit for bit; that start-up releases each tower from its static
     load for one step, which the tower model gives exactly; so it differs from libcosim's
     start-up by that kick, as FMPY_DIFFERENCES says. Without run_ssp_fmpy's parameter set,
     simulate_ssp ignores the package's bindings."""
@@ -345,7 +344,7 @@ def test_fmpy_simulate_ssp_runs_with_its_documented_start_up(packages, fmus, tmp
     assert len(got) == 200 and got["time"][0] == pytest.approx(0.01)
     ref = jacobi_reference(d, paths, 2.0, 0.01, record, startup="fmpy")
     for name in record:
-        assert _relative_error(got[name], ref[name]) <= RTOL_REFERENCE, name
+        assert np.array_equal(got[name], ref[name]), (name, _relative_error(got[name], ref[name]))
     # the documented reason: towerA released from F2_static = FA for the first step
     tower = d.parameters["towerA"]
     model = TowerModel(TowerParameters(**{k: v for k, v in tower.items()

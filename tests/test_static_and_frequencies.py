@@ -39,12 +39,13 @@ def _by_label(modes):
 
 def test_natural_frequencies_two_modes():
     f = _by_label(natural_frequencies(TABLE1))
-    assert f["v1"] == pytest.approx(0.552, abs=0.0005)   # S1
-    assert f["v2"] == pytest.approx(0.892, abs=0.0005)   # A1
-    assert f["w2"] == pytest.approx(0.892, abs=0.0005)   # O2
-    assert f["w1"] == pytest.approx(0.446, abs=0.0005)   # O1
-    assert f["theta1"] == pytest.approx(2.183, abs=0.0005)
-    assert f["theta2"] == pytest.approx(4.366, abs=0.0005)
+    # the README's figures [Hz], to their 4 decimals
+    assert f["v1"] == pytest.approx(0.5519, abs=5e-5)   # S1
+    assert f["v2"] == pytest.approx(0.8921, abs=5e-5)   # A1
+    assert f["w2"] == pytest.approx(0.8921, abs=5e-5)   # O2
+    assert f["w1"] == pytest.approx(0.4460, abs=5e-5)   # O1
+    assert f["theta1"] == pytest.approx(2.1829, abs=5e-5)   # T1
+    assert f["theta2"] == pytest.approx(4.3659, abs=5e-5)   # T2
     # taut-string theory for the out-of-plane and torsional modes
     assert f["w1"] == pytest.approx(math.sqrt(TABLE1.H / TABLE1.m) / (2 * TABLE1.l), rel=1e-6)
     assert f["theta1"] == pytest.approx(math.sqrt(TABLE1.GJ / TABLE1.I) / (2 * TABLE1.l), rel=1e-6)
@@ -58,12 +59,19 @@ def irvine_first_symmetric(p: LineParameters) -> float:
     return 2 * y * math.sqrt(p.H / p.m) / p.l / (2 * math.pi)
 
 
-@pytest.mark.parametrize("n_modes", [5, 7])
+#: the README: S1 above Irvine's exact 0.55094 Hz by +0.17 % at N = 2, +0.014 % at N = 5,
+#: +0.009 % at N = 9 (each to its last digit); N = 7 lies between
+IRVINE_EXCESS = {2: (0.00165, 0.00175), 5: (0.000135, 0.000145), 7: (0.00009, 0.000135),
+                 9: (0.000085, 0.000095)}
+
+
+@pytest.mark.parametrize("n_modes", sorted(IRVINE_EXCESS))
 def test_symmetric_in_plane_converges_to_irvine(n_modes):
     exact = irvine_first_symmetric(TABLE1)
-    assert exact == pytest.approx(0.5509, abs=0.00005)
+    assert exact == pytest.approx(0.55094, abs=5e-6)
     f = _by_label(natural_frequencies(TABLE1.with_changes(n_modes=n_modes)))
-    assert abs(f["v1"] / exact - 1) < 1e-3
+    low, high = IRVINE_EXCESS[n_modes]
+    assert low <= f["v1"] / exact - 1 < high   # from above (Galerkin), converging
 
 
 def test_eccentricity_couples_but_keeps_frequencies_real():

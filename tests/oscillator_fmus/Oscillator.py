@@ -3,7 +3,8 @@
 Plain pythonfmu (no code of the project's FMI layer), to show that
 ``galloping_cosim.master`` couples any FMI 2.0 co-simulation FMU. The only project import
 is the exit guard that every pythonfmu 0.7.0 slave script needs (see
-``/work/shared/FMI-NOTES.md``: the process crashes at exit without it).
+``fmu_src/galloping_fmi/pythonfmu_workarounds/exit_guard.py`` in this repository: the
+process crashes at exit without it).
 
 Model (one body of mass ``m`` on a line)::
 
