@@ -30,10 +30,10 @@ from __future__ import annotations
 
 import math
 import warnings
+import functools
 from collections import Counter
 from dataclasses import MISSING, fields
 from pathlib import Path
-from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -51,6 +51,15 @@ from galloping_fmi.tower import TowerAdapter
 pytestmark = pytest.mark.slow   # 10 000 hypothesis examples in process (~25 s)
 
 ParameterError = gp.ParameterError
+
+
+@functools.lru_cache(maxsize=None)
+def adapter(cls):
+    """One real FMU adapter of ``cls`` (instantiated in process: no resources, the physics
+    beside galloping_fmi), whose public ``model``, ``state``, ``inputs`` and ``outputs``
+    each example sets; its public ``advance`` is what the FMU's do_step calls, so the
+    refusal messages checked here are the FMU's own."""
+    return cls(instance_name=f"fuzz_{cls.__name__}")
 
 #: examples per run (10 000 in all); derandomize: the same examples in every CI run
 N_LINE, N_TOWER, N_WIND = 5000, 3000, 2000
@@ -391,8 +400,13 @@ def line_step(values, inputs, coords, dt, simulate, stats: Counter):
         stats["step ok"] += 1
         return
     assert np.array_equal(state, before, equal_nan=True), "refused step changed the state"
-    fake = SimpleNamespace(model=model, physics=galloping, inputs=u, state=state)
-    message = GallopingLineAdapter._refusal(fake, status, dt)
+    line = adapter(GallopingLineAdapter)
+    line.model, line.state = model, state
+    line.inputs[:] = u
+    line.outputs = np.full(len(model.output_names), np.nan)   # this model's outputs
+    message = line.advance(0.0, dt)   # the same refusal again, now with the FMU's message
+    assert message is not None, "the adapter took a step that the model refused"
+    assert np.array_equal(line.state, before, equal_nan=True), "refused step changed the state"
     if status == model.kernel.STATUS_BAD_INPUT:
         K, half = model.kernel, 0.5 * float(values["l"])   # the documented input ranges
         limits = [(0.0, K.INPUT_U_MAX)] + [(-half, half)] * 6 + \
@@ -502,16 +516,13 @@ def tower_step(values, forces, state, dt, stats: Counter):
     stats["accepted, simulated"] += 1
     s = np.array(state, dtype=float)
     before = s.copy()
-    out = np.full(9, np.nan)
-
-    def update_outputs():
-        out[:] = model.outputs(fake.state, fake.inputs)
-
-    fake = SimpleNamespace(model=model, state=s, inputs=np.array(forces, dtype=float),
-                           physics_module=lambda name: gt, update_outputs=update_outputs)
-    fake._input_violation = lambda: TowerAdapter._input_violation(fake)
+    tower = adapter(TowerAdapter)
+    tower.model, tower.state = model, s
+    tower.inputs[:] = np.array(forces, dtype=float)
+    tower.outputs[:] = np.nan
+    out = tower.outputs
     with np.errstate(all="ignore"):
-        message = TowerAdapter.advance(fake, 0.0, dt)
+        message = tower.advance(0.0, dt)
     if message is None:
         bad = [n for n, v in zip(gt.OUTPUT_NAMES, out) if not math.isfinite(v)]
         assert not bad, f"step accepted with non-finite outputs {bad}: {out.tolist()}"

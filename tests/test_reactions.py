@@ -170,8 +170,9 @@ def test_static_support_shift_reactions_balance_weight_at_N2():
     assert tau > 2000.0
     assert new["FA_x"] == pytest.approx(p.H + tau, rel=1e-12)
     assert new["FB_x"] == pytest.approx(-(p.H + tau), rel=1e-12)
-    # the README: weight balanced to 1.6e-14 (measured now: 1.5e-16)
-    assert new["FA_y"] + new["FB_y"] == pytest.approx(-W, rel=1.6e-14)
+    # the README: weight balanced to 1.6e-14 (benchmarks/reaction_convergence.py's per cent;
+    # measured here 1.5e-16 of the weight: round-off), held to 1e-14
+    assert new["FA_y"] + new["FB_y"] == pytest.approx(-W, rel=1e-14)
     assert new["FA_y"] == pytest.approx(p.H * st.slope_A, rel=1e-13)
     assert new["FB_y"] == pytest.approx(-p.H * st.slope_B, rel=1e-13)
     assert new["T_A"] == pytest.approx(math.hypot(p.H + tau, p.H * st.slope_A), rel=1e-12)
@@ -297,8 +298,9 @@ def test_harmonic_support_motion_N2_reactions_match_N24(harmonic_histories, name
     for c in cols:
         amp24 = np.max(np.abs(new24[:, c]))
         assert amp24 > 4.0                                 # measured: 4.9 .. 22 N
-        # new form: N = 2 within 2 % of N = 24 (measured <= 0.7 %)
-        assert np.max(np.abs(new2[:, c] - new24[:, c])) < 0.02 * amp24
+        # new form: N = 2 within 1 % of N = 24 over the whole history (measured <= 0.71 %;
+        # the README's 0.54 % is benchmarks/reaction_convergence.py's amplitude measure)
+        assert np.max(np.abs(new2[:, c] - new24[:, c])) < 0.01 * amp24
     a, b = cols
     ampA, ampB = np.max(np.abs(new24[:, a])), np.max(np.abs(new24[:, b]))
     # at the fixed end A the end-slope form at N = 24 agrees within 0.5 % (measured

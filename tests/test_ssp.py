@@ -13,8 +13,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from numpy.lib.recfunctions import unstructured_to_structured
 
-from galloping_cosim import ssp
 from galloping_cosim.ssp import (FmpySspWarning, SspRunError, bound_parameters, run_ssp_fmpy,
                                  run_ssp_libcosim, ssp_contents, system_description, write_ssp)
 
@@ -131,7 +131,8 @@ def jacobi_reference(description, fmu_paths, stop_time, step, record, startup="l
     for slave in slaves.values():
         slave.terminate()
         slave.freeInstance()
-    return ssp._structured(rows, record)
+    # the layout run_ssp_libcosim and run_ssp_fmpy return: a 'time' column, then one per name
+    return unstructured_to_structured(rows, np.dtype([(n, np.float64) for n in ["time", *record]]))
 
 
 # ----------------------------------------------------------------------------------------

@@ -94,11 +94,16 @@ def test_harmonics_follow_their_definition():
 
 
 def test_cosine_polynomial_accuracy():
+    """galloping.wind's figures: max error 2.5e-15 against numpy.cos over a few cycles
+    (measured 2.48e-15, numpy's rounding of 2 pi x included), 1e-15 over all x after the
+    exact reduction (measured 9.99e-16); each bound adds one ulp (1.1e-16) of the
+    reference numpy.cos, which another libm may round the other way."""
+    ulp = 1.1e-16
     x = np.concatenate([np.linspace(-3.0, 3.0, 200_001), [0.0, 0.25, 0.5, -0.5, 0.125]])
-    assert np.max(np.abs(_cos_2pi(x.copy()) - np.cos(2 * np.pi * x))) < 5e-15
+    assert np.max(np.abs(_cos_2pi(x.copy()) - np.cos(2 * np.pi * x))) < 2.5e-15 + ulp
     big = np.random.default_rng(0).uniform(-1e5, 1e5, 100_000)
     r = big - np.rint(big)                             # exact
-    assert np.max(np.abs(_cos_2pi(big.copy()) - np.cos(2 * np.pi * r))) < 5e-15
+    assert np.max(np.abs(_cos_2pi(big.copy()) - np.cos(2 * np.pi * r))) < 1e-15 + ulp
 
 
 # -- statistics and spectrum against the target ----------------------------------------
