@@ -170,12 +170,14 @@ def test_static_support_shift_reactions_balance_weight_at_N2():
     assert tau > 2000.0
     assert new["FA_x"] == pytest.approx(p.H + tau, rel=1e-12)
     assert new["FB_x"] == pytest.approx(-(p.H + tau), rel=1e-12)
-    assert new["FA_y"] + new["FB_y"] == pytest.approx(-W, rel=1e-9)
-    assert new["FA_y"] == pytest.approx(p.H * st.slope_A, rel=1e-9)
-    assert new["FB_y"] == pytest.approx(-p.H * st.slope_B, rel=1e-9)
+    # the README: weight balanced to 1.6e-14 (benchmarks/reaction_convergence.py's per cent;
+    # measured here 1.5e-16 of the weight: round-off), held to 1e-14
+    assert new["FA_y"] + new["FB_y"] == pytest.approx(-W, rel=1e-14)
+    assert new["FA_y"] == pytest.approx(p.H * st.slope_A, rel=1e-13)
+    assert new["FB_y"] == pytest.approx(-p.H * st.slope_B, rel=1e-13)
     assert new["T_A"] == pytest.approx(math.hypot(p.H + tau, p.H * st.slope_A), rel=1e-12)
     miss = old["FA_y"] + old["FB_y"] + W
-    assert abs(miss) > 0.01 * W                    # measured: 1.37 % of the weight
+    assert 0.0136 < abs(miss) / W < 0.0138        # the README: 1.37 % of the weight
     assert 0.17 < abs(miss) / (tau * p.m * p.g * p.l / p.H) < 0.21
 
 
@@ -287,6 +289,7 @@ def harmonic_histories():
     return runs
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["vB", "wB"])
 def test_harmonic_support_motion_N2_reactions_match_N24(harmonic_histories, name):
     cols = (0, 2) if name == "vB" else (1, 3)               # the excited direction
@@ -295,8 +298,9 @@ def test_harmonic_support_motion_N2_reactions_match_N24(harmonic_histories, name
     for c in cols:
         amp24 = np.max(np.abs(new24[:, c]))
         assert amp24 > 4.0                                 # measured: 4.9 .. 22 N
-        # new form: N = 2 within 2 % of N = 24 (measured <= 0.7 %)
-        assert np.max(np.abs(new2[:, c] - new24[:, c])) < 0.02 * amp24
+        # new form: N = 2 within 1 % of N = 24 over the whole history (measured <= 0.71 %;
+        # the README's 0.54 % is benchmarks/reaction_convergence.py's amplitude measure)
+        assert np.max(np.abs(new2[:, c] - new24[:, c])) < 0.01 * amp24
     a, b = cols
     ampA, ampB = np.max(np.abs(new24[:, a])), np.max(np.abs(new24[:, b]))
     # at the fixed end A the end-slope form at N = 24 agrees within 0.5 % (measured
