@@ -2,7 +2,7 @@
 wall time.
 
 Scenarios are ``run(..., **overrides) -> result`` functions over this module, the
-build (:mod:`galloping_cosim.build`) and the master (:mod:`galloping_cosim.master`).
+build (:mod:`galloping_build`) and the master (:mod:`galloping_cosim.master`).
 """
 from __future__ import annotations
 

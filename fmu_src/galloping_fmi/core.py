@@ -28,7 +28,7 @@ Outputs that depend directly on inputs (feedthrough: the line's support forces, 
 tower's accelerations) are recomputed at the next ``get`` after an input changed, so a
 master reads consistent values at a communication point; a step computes them anyway.
 
-The build (``galloping_cosim.build``) reads the same :class:`FmuSpec` for the XML
+The build (``galloping_build``) reads the same :class:`FmuSpec` for the XML
 completion (units, ranges, InitialUnknowns), the documentation page and the README's
 nomenclature.
 """

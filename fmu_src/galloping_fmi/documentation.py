@@ -1,75 +1,13 @@
-"""Documentation of every FMU, generated from the same variable table as the XML (the
-FMU module's ``FmuSpec``): ``documentation/index.html`` inside the FMU and the
-nomenclature tables of the README."""
+"""Deprecated: the documentation page and nomenclature tables moved to
+:mod:`galloping_build.documentation` (build time only; this shim goes in the next release)."""
 from __future__ import annotations
 
-import html
+import warnings
 
-from .variables import Variable
+from galloping_build.documentation import (C_HOST_NOTE, STATUS_NOTE, documentation_html,
+                                           nomenclature_markdown)
 
-C_HOST_NOTE = """The binary is pythonfmu's export library: it is not linked against libpython and
-runs the model in an embedded CPython 3.11 with numpy, scipy and numba (see
-resources/requirements.txt). Inside a Python host (fmpy) it uses that interpreter. From a
-C/C++ importer, start the host with, for example:
+__all__ = ["C_HOST_NOTE", "STATUS_NOTE", "documentation_html", "nomenclature_markdown"]
 
-    LD_PRELOAD=$PREFIX/lib/libpython3.11.so.1.0 \\
-    PYTHONHOME=$PREFIX \\
-    PYTHONPATH=<site-packages holding numpy, scipy, numba> \\
-    ./my_master {name}.fmu
-
-where $PREFIX is the Python installation (python3 -c "import sys; print(sys.base_prefix)")."""
-
-STATUS_NOTE = """pythonfmu 0.7.0 cannot return fmi2Error. Invalid parameters are reported (status
-error, naming the variable, its value and the allowed range) when leaving initialisation and
-then fmi2Fatal is returned; an input the model refuses (for the line: a non-finite input or a
-negative wind), a non-positive step, a step that does not start at the current time or a
-diverging state make fmi2DoStep return fmi2Discard with a message, and the state stays at the
-last good communication point. Parameters set after initialisation are ignored with a
-warning. Messages reach the importer's logger when logging is on (fmpy: debug_logging=True)."""
-
-def _fmt(v: Variable) -> str:
-    if v.start is None:
-        return ""
-    if v.kind == "String":
-        return f'"{v.start}"'
-    return str(v.start) if v.kind in ("Integer", "Boolean") else f"{v.start:.6g}"
-
-
-def nomenclature_markdown(variables: list[Variable]) -> str:
-    """The README's nomenclature table (name, causality, meaning, unit, default)."""
-    rows = ["| name | causality | meaning | unit | default |", "|---|---|---|---|---|"]
-    for v in variables:
-        rows.append(f"| `{v.name}` | {v.causality} | {v.description} | {v.unit or '-'} | {_fmt(v)} |")
-    return "\n".join(rows)
-
-
-def documentation_html(spec, variables: list[Variable], version: str, config: dict,
-                       title: str | None = None, status_note: str = STATUS_NOTE,
-                       host_note: str | None = None, built_with: str = "built with pythonfmu") -> str:
-    """documentation/index.html of one FMU (spec: its ``core.FmuSpec``); the native build
-    (``galloping_native.build``) gives its own title, status and host notes."""
-    esc = html.escape
-    title = title or spec.name
-    host_note = C_HOST_NOTE.format(name=spec.name) if host_note is None else host_note
-    rows = "\n".join(
-        f"<tr><td><code>{esc(v.name)}</code></td><td>{v.causality}</td><td>{esc(v.unit or '-')}</td>"
-        f"<td>{esc(_fmt(v))}</td><td>{esc(v.description)}</td></tr>" for v in variables)
-    variant = "".join(f", {k} = {v}" for k, v in sorted(config.items()))
-    sections = "\n".join(f"<h2>{esc(title)}</h2><pre>{esc(text)}</pre>"
-                         for title, text in spec.documentation)
-    return f"""<!DOCTYPE html>
-<html lang="en"><head><meta charset="utf-8"><title>{esc(title)} FMU</title>
-<style>body{{font-family:sans-serif;max-width:60em;margin:2em auto}}td,th{{border-bottom:1px solid #ccc;padding:2px 6px;text-align:left}}pre{{background:#f4f4f4;padding:1em;overflow-x:auto;white-space:pre-wrap}}</style>
-</head><body>
-<h1>{esc(title)}, version {esc(version)}{esc(variant)}</h1>
-<p>{esc(spec.description)} FMI 2.0 co-simulation, {esc(built_with)} by the galloping-line
-project. <b>All angles are radians</b>; every Real carries its SI unit.</p>
-{sections}
-<h2>Errors and statuses</h2><pre>{esc(status_note)}</pre>
-<h2>Using it from a C/C++ importer</h2><pre>{esc(host_note)}</pre>
-<h2>Variables</h2>
-<table><tr><th>name</th><th>causality</th><th>unit</th><th>default</th><th>description</th></tr>
-{rows}
-</table>
-</body></html>
-"""
+warnings.warn("galloping_fmi.documentation is deprecated: import from "
+              "galloping_build.documentation", DeprecationWarning, stacklevel=2)

@@ -2,7 +2,7 @@
 
 Each FMU module (``line``, ``tower``, ``wind``) lists its variables as :class:`Variable`
 rows; that one table drives the registration (``core``), the XML units and ranges, the
-HTML documentation and the README's nomenclature (``galloping_cosim.build``).
+HTML documentation and the README's nomenclature (``galloping_build``).
 Names are a contract (scenarios, SSP files and other people's masters rely on them):
 add, never rename. Defaults and ranges are read from the physics package, never
 restated. Value references are the positions in the table.

@@ -1,0 +1,41 @@
+"""galloping_build: every build of the project's FMUs, in one place.
+
+    from galloping_build import build, build_fmu, build_native_fmu, ensure_fmu
+    build_fmu("GallopingLine", "dist", modes=4)   # dist/GallopingLine_4modes.fmu (pythonfmu)
+    build_native_fmu("GallopingLine", "dist")     # dist/GallopingLineNative.fmu (no Python)
+    build("GallopingLineNative", "dist")          # any FMU of the registry, by its kind
+
+``registry``: the one list of FMUs (kind, spec, mode variants, file names, native model
+file); ``pythonfmu`` and ``native``: one module per kind of build; ``model_description``:
+the XML completion both share; ``documentation``: the FMU's documentation page and the
+README's nomenclature tables. Imports run downward only: this package uses ``galloping``
+(physics), ``galloping_fmi`` (adapters, variable tables) and ``galloping_native`` (the
+kernel compiled ahead of time, the C sources); ``galloping_cosim``, the command line
+``build_fmu.py``, scenarios, benchmarks and tests use it.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+from .documentation import nomenclature
+from .model_description import complete_model_description
+from .native import NativeBuildError, build_native_fmu, find_c_compiler, native_file_name
+from .pythonfmu import build_all, build_fmu, ensure_fmu
+from .registry import (FMUS, REGISTRY, FmuEntry, build_config, default_dist, entry,
+                       fmu_file_name, native_twin, variable_table)
+
+__all__ = ["FMUS", "REGISTRY", "FmuEntry", "NativeBuildError", "build", "build_all",
+           "build_config", "build_fmu", "build_native_fmu", "complete_model_description",
+           "default_dist", "ensure_fmu", "entry", "find_c_compiler", "fmu_file_name",
+           "native_file_name", "native_twin", "nomenclature", "variable_table"]
+
+#: The function that builds each kind of FMU, called with its pythonfmu name
+#: (a native twin: the name of the FMU it is the twin of).
+BUILDERS = {"pythonfmu": build_fmu, "native": build_native_fmu}
+
+
+def build(name: str, out_dir: Path | str | None = None, modes: int | None = None) -> Path:
+    """Build FMU ``name`` of the registry (any kind) into ``out_dir`` (default dist/);
+    ``modes``: Galerkin modes per direction of an FMU with mode variants. Returns its path."""
+    e = entry(name)
+    return BUILDERS[e.kind](e.twin_of or e.name, out_dir, modes)

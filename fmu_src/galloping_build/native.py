@@ -1,0 +1,293 @@
+"""The native kind of build: no Python in the host, the physics compiled from the kernel.
+
+    from galloping_build.native import build_native_fmu
+    build_native_fmu("GallopingLine", "dist")            # dist/GallopingLineNative.fmu
+    build_native_fmu("GallopingLine", "dist", modes=4)   # dist/GallopingLineNative_4modes.fmu
+
+A native FMU is the twin of a pythonfmu FMU (its registry entry's ``twin_of``): the same
+variable table, so the same names, value references, units, ranges, descriptions,
+documentation and default experiment; its own model identifier (the entry's name,
+``<twin>Native``) and GUID. Its binary is
+
+- the kernel's entry points compiled ahead of time (:mod:`galloping_native.aot`),
+- the one FMI core ``c/fmi2_core.c`` and the entry's model file (``c/line_model.c``),
+- the headers generated here, one function each (:func:`generated_headers`):
+  ``galloping_kernel.h`` (:func:`kernel_header`) and ``model_table.h``
+  (:func:`model_table_header`, from the variable table and ``LINE_RANGES``),
+
+linked by the C compiler (``$CC``, else cc, gcc or clang) into
+``binaries/linux64/<identifier>.so`` that needs only the C library and libm. The FMI 2.0
+headers are fmpy's (``fmpy/c-code``). A C compiler is needed at build time only; without
+one, :class:`NativeBuildError` says so and nothing else of the build is affected.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import platform
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+import uuid
+import zipfile
+from datetime import datetime, timezone
+from pathlib import Path
+from xml.etree import ElementTree as ET
+
+import galloping
+import galloping_native
+from galloping import parameters as line_parameters
+from galloping_fmi.core import BUILD_CONFIG
+
+from . import documentation
+from .model_description import complete_model_description
+from .registry import REGISTRY, FmuEntry, build_config, default_dist, native_twin
+
+#: The one FMI core and the model files (package data of galloping_native).
+C_SOURCES = Path(galloping_native.__file__).resolve().parent / "c"
+
+
+class NativeBuildError(RuntimeError):
+    """The native FMU cannot be built here (no C compiler, another platform, ...)."""
+
+
+def native_entry(name: str) -> FmuEntry:
+    """The registry entry of the native twin of pythonfmu FMU ``name``."""
+    twin = native_twin(name)
+    if twin is None:
+        have = ", ".join(e.twin_of for e in REGISTRY.values() if e.kind == "native")
+        raise NativeBuildError(f"FMU {name!r} has no native build (only {have})")
+    return twin
+
+
+def native_identifier(name: str) -> str:
+    """Model identifier of the native twin of FMU ``name``: ``GallopingLineNative``."""
+    return native_entry(name).name
+
+
+def native_file_name(name: str, modes: int | None = None) -> str:
+    """``GallopingLineNative.fmu`` (2 modes), ``GallopingLineNative_<N>modes.fmu``."""
+    return native_entry(name).file_name(modes)
+
+
+def find_c_compiler() -> str:
+    """The C compiler to use: $CC, else the first of cc, gcc, clang on PATH."""
+    wanted = os.environ.get("CC")
+    candidates = [wanted] if wanted else ["cc", "gcc", "clang"]
+    for candidate in candidates:
+        found = shutil.which(candidate.split()[0]) if candidate else None
+        if found:
+            return found
+    raise NativeBuildError(
+        "--native needs a C compiler at build time (to link the compiled kernel and the FMI "
+        f"core into the FMU's shared library), and found none: "
+        f"{'CC=' + repr(wanted) + ' is not on PATH' if wanted else 'no cc, gcc or clang on PATH'}. "
+        "Install one (Debian/Ubuntu: apt install gcc) or set CC. The pythonfmu FMUs "
+        "(python build_fmu.py without --native) need no compiler.")
+
+
+def _platform_folder() -> str:
+    if platform.system() == "Linux" and platform.machine() in ("x86_64", "AMD64"):
+        return "linux64"
+    raise NativeBuildError(f"--native builds Linux x86_64 binaries (binaries/linux64); this is "
+                           f"{platform.system()} {platform.machine()}")
+
+
+def _c_string(text: str) -> str:
+    return '"' + text.replace("\\", "\\\\").replace('"', '\\"').replace("\n", " ") + '"'
+
+
+def _c_double(value) -> str:
+    return repr(float(value)) if value is not None else "0.0"
+
+
+def range_of(name: str):
+    """The LINE_RANGES entry (or AERO_RANGE) that validate() checks parameter ``name``
+    against, or None (the initial values q_*_start: checked by the model file)."""
+    if name.startswith("r_"):
+        return line_parameters.AERO_RANGE
+    base = re.sub(r"\d+$", "", name) if name.startswith("xi_") else name
+    return line_parameters.LINE_RANGES.get(base)
+
+
+# -- the generated C headers: one function each, all listed in generated_headers() -------
+def kernel_header(aot) -> str:
+    """``galloping_kernel.h``: the prototypes of the kernel's compiled entry points and the
+    kernel constants the model file reads; ``aot``: the imported
+    :mod:`galloping_native.aot` (which writes it from galloping/kernel.py)."""
+    return aot.kernel_header()
+
+
+def model_table_header(name: str, variables, modes: int, guid: str) -> str:
+    """``model_table.h``: the variable table for the C core (value reference = position),
+    each parameter's range from LINE_RANGES, VR_<name> macros and the constants the model
+    file needs; written from the same table as the XML, never by hand. ``name``: the
+    pythonfmu twin, ``modes``: Galerkin modes per direction, ``guid``: the FMU's GUID."""
+    rows = []
+    for v in variables:
+        r = range_of(v.name) if v.causality == "parameter" else None
+        rows.append("    {%s, %s, %s, %s, %d, %d, %d, %d, %s, %s, %s, %s}," % (
+            _c_string(v.name), "NV_INTEGER" if v.kind == "Integer" else "NV_REAL",
+            {"input": "NV_INPUT", "output": "NV_OUTPUT", "parameter": "NV_PARAMETER"}[v.causality],
+            _c_double(v.start if v.causality != "output" else 0.0),
+            int(r is not None and r.minimum is not None), int(bool(r and r.exclusive_minimum)),
+            int(r is not None and r.maximum is not None), int(bool(r and r.integer)),
+            _c_double(r.minimum if r else None), _c_double(r.maximum if r else None),
+            _c_string(r.rule() if r else "must be finite"),
+            _c_string(r.meaning if r else v.description)))
+    index = {v.name: i for i, v in enumerate(variables)}
+    first_input = next(i for i, v in enumerate(variables) if v.causality == "input")
+    first_output = next(i for i, v in enumerate(variables) if v.causality == "output")
+    n_damping = max(2, modes)
+    # the model file reads these groups by offset from their first member: check that
+    groups = [[f"xi_{d}{k}" for d in ("v", "w", "theta") for k in range(1, n_damping + 1)],
+              [f"r_{c}{i}" for c in "yzM" for i in range(4)],
+              [f"q_{d}{k}_start" for d in ("v", "w", "theta") for k in range(1, modes + 1)]]
+    for group in groups:
+        if [index[g] for g in group] != list(range(index[group[0]], index[group[0]] + len(group))):
+            raise NativeBuildError(f"the variable table's {group[0]}.. are not contiguous")
+    identifier = native_identifier(name)
+    lines = [f"/* model_table.h of {identifier}: generated by galloping_build.native",
+             " * from the variable table (galloping_fmi) and LINE_RANGES; do not edit. */",
+             "#ifndef MODEL_TABLE_H", "#define MODEL_TABLE_H", '#include "native_model.h"', "",
+             f"#define NATIVE_MODEL_IDENTIFIER {_c_string(identifier)}",
+             f"#define NATIVE_GUID {_c_string(guid)}",
+             f"#define N_VARIABLES {len(variables)}",
+             f"#define NATIVE_N_MODES {modes}",
+             f"#define NATIVE_N_DAMPING {n_damping}",
+             f"#define VR_FIRST_INPUT {first_input}",
+             f"#define VR_FIRST_OUTPUT {first_output}",
+             f"#define SHALLOW_CABLE_SLOPE2_WARN {line_parameters.SHALLOW_CABLE_SLOPE2_WARN!r}",
+             f"#define SHALLOW_CABLE_SLOPE2_MAX {line_parameters.SHALLOW_CABLE_SLOPE2_MAX!r}", ""]
+    lines += [f"#define VR_{v.name} {i}" for i, v in enumerate(variables)]
+    lines += ["", "static const NativeVariable NATIVE_VARIABLES[N_VARIABLES] = {", *rows, "};",
+              "", "#endif", ""]
+    return "\n".join(lines)
+
+
+def generated_headers(twin: FmuEntry, variables, modes: int, guid: str, aot) -> dict[str, str]:
+    """Every C header the build generates into the compiler's include folder: file name ->
+    text. One more generated header is one more line here."""
+    return {"galloping_kernel.h": kernel_header(aot),
+            "model_table.h": model_table_header(twin.twin_of, variables, modes, guid)}
+
+
+def base_model_description(spec, variables, identifier: str, guid: str) -> bytes:
+    """modelDescription.xml before the build's completion (units, ranges,
+    InitialUnknowns: :func:`galloping_build.model_description.complete_model_description`),
+    in the form pythonfmu writes it for the pythonfmu twin."""
+    import llvmlite
+    import numba
+
+    root = ET.Element("fmiModelDescription", {
+        "fmiVersion": "2.0", "modelName": identifier, "guid": guid,
+        "generationTool": f"galloping-line native build (numba {numba.__version__}, "
+                          f"llvmlite {llvmlite.__version__})",
+        "generationDateAndTime": datetime.now(timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"),
+        "variableNamingConvention": "structured",
+        "description": spec.description.replace("documentation/index.html",
+                                                "documentation/index.html; native binary"),
+        "author": "galloping-line project", "license": "MIT", "version": galloping.__version__})
+    ET.SubElement(root, "CoSimulation", {
+        "modelIdentifier": identifier, "needsExecutionTool": "false",
+        "canHandleVariableCommunicationStepSize": "true", "canInterpolateInputs": "false",
+        "canBeInstantiatedOnlyOncePerProcess": "false", "canGetAndSetFMUstate": "true",
+        "canSerializeFMUstate": "true", "canNotUseMemoryManagementFunctions": "true"})
+    categories = ET.SubElement(root, "LogCategories")
+    for category, text in (("logStatusWarning", "Log messages with fmi2Warning status."),
+                           ("logStatusDiscard", "Log messages with fmi2Discard status."),
+                           ("logStatusError", "Log messages with fmi2Error status."),
+                           ("logAll", "Log all messages.")):
+        ET.SubElement(categories, "Category", name=category, description=text)
+    start, stop, step = spec.default_experiment
+    ET.SubElement(root, "DefaultExperiment", startTime=repr(float(start)),
+                  stopTime=repr(float(stop)), stepSize=repr(float(step)))
+    model_variables = ET.SubElement(root, "ModelVariables")
+    for vr, v in enumerate(variables):
+        sv = ET.SubElement(model_variables, "ScalarVariable", {
+            "name": v.name, "valueReference": str(vr), "description": v.description,
+            "causality": v.causality,
+            "variability": "fixed" if v.causality == "parameter" else "continuous"})
+        typed = ET.SubElement(sv, v.kind)
+        if v.causality != "output" and v.start is not None:
+            # as pythonfmu writes it (16 significant digits); the binary's defaults are exact
+            typed.set("start", str(int(v.start)) if v.kind == "Integer" else f"{float(v.start):.16g}")
+    structure = ET.SubElement(root, "ModelStructure")
+    outputs = ET.SubElement(structure, "Outputs")
+    for vr, v in enumerate(variables):
+        if v.causality == "output":
+            ET.SubElement(outputs, "Unknown", index=str(vr + 1))
+    return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
+
+
+def _compile(compiler: str, build: Path, objects, model_file: str, target: Path) -> str:
+    import fmpy
+
+    headers = Path(fmpy.__file__).resolve().parent / "c-code"
+    script = build / "exports.map"
+    script.write_text("{ global: fmi2*; local: *; };\n")
+    command = [compiler, "-shared", "-fPIC", "-O2", "-std=c99", "-Wall", "-Wextra",
+               "-Wno-unused-parameter", f"-I{build}", f"-I{C_SOURCES}", f"-I{headers}",
+               "-o", str(target), str(C_SOURCES / "fmi2_core.c"), str(C_SOURCES / model_file),
+               *map(str, objects), "-lm", f"-Wl,--version-script={script}", "-Wl,-z,defs"]
+    p = subprocess.run(command, capture_output=True, text=True)
+    if p.returncode != 0:
+        raise NativeBuildError(f"the C compiler failed ({' '.join(command)}):\n{p.stderr}")
+    return p.stderr   # the compiler's warnings (none expected: the tests check)
+
+
+def build_native_fmu(name: str = "GallopingLine", out_dir: Path | str | None = None,
+                     modes: int | None = None) -> Path:
+    """Build the native twin of pythonfmu FMU ``name`` into ``out_dir`` (default dist/);
+    ``modes``: its mode variant. Returns its path. Raises NativeBuildError (no twin, no
+    compiler, another platform) before any work."""
+    twin = native_entry(name)
+    compiler = find_c_compiler()
+    folder = _platform_folder()
+    from galloping_native import aot   # compiles the kernel's entry points (numba): after the checks
+
+    spec = twin.spec
+    config = build_config(spec, modes)
+    variables = spec.variable_table(galloping, config)
+    identifier = twin.name
+    out_dir = Path(out_dir) if out_dir is not None else default_dist()
+    out_dir.mkdir(parents=True, exist_ok=True)
+    target = out_dir / twin.file_name(modes)
+    # the GUID: a digest of the XML and the sources the binary is made of
+    digest = hashlib.sha256(re.sub(rb'generationDateAndTime="[^"]*"', b"",
+                                   base_model_description(spec, variables, identifier, "")))
+    for source in sorted(C_SOURCES.iterdir()):
+        digest.update(source.read_bytes())
+    digest.update(Path(aot.K.__file__).read_bytes())
+    guid = str(uuid.uuid5(uuid.NAMESPACE_URL, f"galloping-line:{identifier}:{digest.hexdigest()}"))
+    with tempfile.TemporaryDirectory(prefix="galloping_native_") as tmp:
+        build = Path(tmp)
+        try:
+            objects = aot.compile_objects(build / "kernel")
+        except aot.NativeBuildError as err:   # the kernel left a symbol to the linker
+            raise NativeBuildError(str(err)) from err
+        for header, text in generated_headers(twin, variables, config["n_modes"], guid, aot).items():
+            (build / header).write_text(text)
+        library = build / f"{identifier}.so"
+        warnings = _compile(compiler, build, objects, twin.model_file, library)
+        if warnings.strip():
+            print(f"C compiler warnings for {identifier}:\n{warnings}", file=sys.stderr)
+        xml = complete_model_description(base_model_description(spec, variables, identifier, guid),
+                                         variables)
+        doc = documentation.documentation_html(
+            spec, variables, galloping.__version__, config, title=identifier,
+            status_note=documentation.NATIVE_STATUS_NOTE.format(twin=twin.twin_of),
+            host_note=documentation.NATIVE_HOST_NOTE.format(name=identifier),
+            built_with=documentation.NATIVE_BUILT_WITH)
+        partial = target.with_name(target.name + ".part")
+        with zipfile.ZipFile(partial, "w", compression=zipfile.ZIP_DEFLATED) as fmu:
+            fmu.writestr("modelDescription.xml", xml)
+            fmu.write(library, f"binaries/{folder}/{identifier}.so")
+            fmu.writestr("documentation/index.html", doc)
+            fmu.writestr(f"resources/{BUILD_CONFIG}",
+                         json.dumps({**config, "version": galloping.__version__, "native": True}))
+        partial.replace(target)   # never a half-written FMU under the real name
+    return target

@@ -1,0 +1,144 @@
+"""The one registry of the project's FMUs: what is built, of which kind, under which name.
+
+    from galloping_build.registry import REGISTRY, fmu_file_name
+    REGISTRY["GallopingLine"].kind             # "pythonfmu"
+    REGISTRY["GallopingLineNative"].twin_of    # "GallopingLine"
+    fmu_file_name("GallopingLine", 4)          # "GallopingLine_4modes.fmu"
+
+Every FMU is an :class:`FmuEntry`: its model identifier, its kind of build (``"pythonfmu"``:
+:mod:`galloping_build.pythonfmu`; ``"native"``: :mod:`galloping_build.native`), the
+:class:`galloping_fmi.core.FmuSpec` that holds its variable table, whether it comes in
+variants by mode count (``n_modes`` of the build configuration, docs/MODEL.md: the Galerkin
+modes per direction) and, for a native twin, its model file in ``galloping_native/c`` and
+the pythonfmu FMU whose table it shares. No other module names an FMU to decide how to
+build it: they ask this registry.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import galloping
+from galloping_fmi import line, tower, wind
+from galloping_fmi.core import FmuSpec
+
+#: The kinds of build (the module of galloping_build that builds each).
+KINDS = ("pythonfmu", "native")
+
+
+@dataclass(frozen=True)
+class FmuEntry:
+    """One FMU of the project.
+
+    name : model identifier, FMU file stem (``GallopingLine``, ``GallopingLineNative``)
+    kind : one of :data:`KINDS`
+    spec : its FmuSpec (a native twin: its pythonfmu twin's, so the same variable table)
+    has_modes : built in variants by mode count (``--modes N``): file ``<name>_<N>modes.fmu``
+        for N other than the spec's default ``n_modes``
+    model_file : native only: the C model file in ``galloping_native/c``
+    twin_of : native only: the pythonfmu FMU whose variable table and behaviour it shares
+    """
+
+    name: str
+    kind: str
+    spec: FmuSpec
+    has_modes: bool = False
+    model_file: str | None = None
+    twin_of: str | None = None
+
+    def __post_init__(self):
+        if self.kind not in KINDS:
+            raise ValueError(f"FMU {self.name!r}: kind = {self.kind!r}, must be one of {KINDS}")
+        if self.has_modes != ("n_modes" in self.spec.config_defaults):
+            raise ValueError(f"FMU {self.name!r}: has_modes = {self.has_modes} but its spec "
+                             f"{'lacks' if self.has_modes else 'has'} an n_modes default")
+        if (self.kind == "native") != (self.model_file is not None and self.twin_of is not None):
+            raise ValueError(f"FMU {self.name!r}: a native FMU, and only one, names its "
+                             "model_file and twin_of")
+
+    @property
+    def default_modes(self) -> int | None:
+        """The spec's default mode count (the variant without suffix), None without modes."""
+        return self.spec.config_defaults.get("n_modes")
+
+    def file_name(self, modes: int | None = None) -> str:
+        """``<name>.fmu`` (default variant), ``<name>_<N>modes.fmu`` (N modes per direction)."""
+        if modes is not None and not self.has_modes:
+            raise ValueError(f"--modes applies to {modal_names(self.kind)} only, not to {self.name}")
+        if self.has_modes and modes not in (None, self.default_modes):
+            return f"{self.name}_{int(modes)}modes.fmu"
+        return f"{self.name}.fmu"
+
+
+#: Every FMU of the project, by model identifier: the pythonfmu FMUs, then native twins.
+REGISTRY: dict[str, FmuEntry] = {e.name: e for e in (
+    FmuEntry(line.SPEC.name, "pythonfmu", line.SPEC, has_modes=True),
+    FmuEntry(tower.SPEC.name, "pythonfmu", tower.SPEC),
+    FmuEntry(wind.SPEC.name, "pythonfmu", wind.SPEC),
+    # the tower's exact step needs scipy's matrix exponential and the wind's turbulence
+    # numpy's random generator: only the line has a native twin (README, native FMU)
+    FmuEntry(line.SPEC.name + "Native", "native", line.SPEC, has_modes=True,
+             model_file="line_model.c", twin_of=line.SPEC.name),
+)}
+
+#: The pythonfmu FMUs' specs by name (``python build_fmu.py`` builds these).
+FMUS: dict[str, FmuSpec] = {n: e.spec for n, e in REGISTRY.items() if e.kind == "pythonfmu"}
+
+
+def names(kind: str) -> list[str]:
+    """The FMUs of one kind of build, in registry order."""
+    return [n for n, e in REGISTRY.items() if e.kind == kind]
+
+
+def modal_names(kind: str = "pythonfmu") -> str:
+    """``"GallopingLine"``: the FMUs of a kind that have mode variants, for messages."""
+    return " and ".join(n for n in names(kind) if REGISTRY[n].has_modes)
+
+
+def entry(name: str) -> FmuEntry:
+    """The registry entry of FMU ``name``; ValueError naming the allowed ones otherwise."""
+    if name not in REGISTRY:
+        raise ValueError(f"FMU {name!r}: must be one of {', '.join(REGISTRY)}")
+    return REGISTRY[name]
+
+
+def native_twin(name: str) -> FmuEntry | None:
+    """The native twin of pythonfmu FMU ``name`` (``GallopingLine`` ->
+    ``GallopingLineNative``), None when it has none."""
+    return next((e for e in REGISTRY.values() if e.twin_of == name), None)
+
+
+def modes_of(name: str, modes: int | None) -> int | None:
+    """``modes`` for an FMU with mode variants, None for the others (one command line's
+    ``--modes`` applied to every FMU it builds)."""
+    return modes if entry(name).has_modes else None
+
+
+def fmu_file_name(name: str, modes: int | None = None) -> str:
+    """``GallopingLine.fmu`` (2 modes), ``GallopingLine_<N>modes.fmu``, ``Tower.fmu`` ..."""
+    return entry(name).file_name(modes)
+
+
+def build_config(spec: FmuSpec, modes: int | None = None) -> dict:
+    """The build configuration written into resources/ (the spec's defaults, overridden);
+    ``modes``: Galerkin modes per direction (docs/MODEL.md), an integer >= 1."""
+    config = dict(spec.config_defaults)
+    if modes is not None:
+        if "n_modes" not in config:
+            raise ValueError(f"--modes applies to {modal_names()} only, not to {spec.name}")
+        if int(modes) < 1:
+            raise ValueError(f"modes = {modes}: must be >= 1")
+        config["n_modes"] = int(modes)
+    return config
+
+
+def variable_table(name: str, modes: int | None = None) -> list:
+    """The variable table of one FMU (and mode variant) as the build writes it."""
+    spec = entry(name).spec
+    return spec.variable_table(galloping, build_config(spec, modes))
+
+
+def default_dist() -> Path:
+    """dist/ of the repository this package runs from, else dist/ of the working folder."""
+    repo = Path(galloping.__file__).resolve().parents[2]
+    return repo / "dist" if (repo / "pyproject.toml").is_file() else Path.cwd() / "dist"
