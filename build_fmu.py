@@ -11,9 +11,9 @@
     python build_fmu.py --print-nomenclature [--fmu NAME]
     eval "$(python build_fmu.py --host-env)"   # a shell for C/C++ importers of the FMUs
 
-A thin command line over ``galloping_cosim.build`` (FMU registry, XML completion) and
-``galloping_cosim.ssp`` (SSP writer); ``--native`` is ``galloping_native.build``;
-``--host-env`` is ``galloping_cosim.host_env``.
+A thin command line over ``galloping_build`` (the FMU registry, the pythonfmu and native
+builds, the XML completion) and ``galloping_cosim.ssp`` (SSP writer); ``--host-env`` is
+``galloping_cosim.host_env``.
 """
 from __future__ import annotations
 
@@ -27,19 +27,24 @@ def main(argv=None) -> int:
         from galloping_cosim.host_env import main as print_host_env
 
         return print_host_env()
-    from galloping_cosim import build
+    import galloping_build
+    from galloping_build import registry
 
+    pythonfmus = registry.names("pythonfmu")
+    twins = {e.twin_of: e for e in registry.REGISTRY.values() if e.kind == "native"}
+    modal = registry.modal_names()
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", default=None, help="output folder (default dist/)")
-    parser.add_argument("--fmu", choices=sorted(build.FMUS), help="build only this FMU")
+    parser.add_argument("--fmu", choices=sorted(pythonfmus), help="build only this FMU")
     parser.add_argument("--modes", type=int, default=None,
-                        help="GallopingLine with N modes per direction (default 2)")
+                        help=f"{modal} with N modes per direction (default 2)")
     parser.add_argument("--ssp", action="store_true",
                         help="also write the SSP package of the coupled system")
     parser.add_argument("--spans", type=int, default=None,
                         help="with --ssp: LineSection_<N>spans.ssp (N spans, N + 1 towers)")
+    native_files = ", ".join(e.file_name() for e in twins.values())
     parser.add_argument("--native", action="store_true",
-                        help="build GallopingLineNative.fmu instead: the kernel compiled ahead of time "
+                        help=f"build {native_files} instead: the kernel compiled ahead of time "
                              "with a C FMI layer, runs without Python (needs a C compiler now)")
     parser.add_argument("--print-nomenclature", action="store_true",
                         help="print the README's nomenclature table(s) and stop")
@@ -51,29 +56,34 @@ def main(argv=None) -> int:
         parser.error("--host-env takes no other option")
     if args.spans is not None and not args.ssp:
         parser.error("--spans needs --ssp")
-    if args.modes is not None and args.fmu not in (None, "GallopingLine"):
-        parser.error("--modes applies to GallopingLine only")
+    if args.modes is not None and args.fmu is not None and not registry.REGISTRY[args.fmu].has_modes:
+        parser.error(f"--modes applies to {modal} only")
     if args.native:
-        if args.ssp or args.print_nomenclature or args.fmu not in (None, "GallopingLine"):
-            parser.error("--native builds GallopingLineNative (with --modes, --out) only")
-        from galloping_native.build import NativeBuildError, build_native_fmu
-
+        if args.ssp or args.print_nomenclature or (args.fmu is not None and args.fmu not in twins):
+            parser.error(f"--native builds {', '.join(e.name for e in twins.values())} "
+                         "(with --modes, --out) only")
         try:
-            print(f"built {build_native_fmu('GallopingLine', args.out, args.modes)}")
-        except (NativeBuildError, ValueError) as err:
+            for name in [args.fmu] if args.fmu else list(twins):
+                path = galloping_build.build_native_fmu(name, args.out,
+                                                        registry.modes_of(name, args.modes))
+                print(f"built {path}")
+        except (galloping_build.NativeBuildError, ValueError) as err:
             print(f"build_fmu.py: error: {err}", file=sys.stderr)
             return 2
         return 0
-    names = [args.fmu] if args.fmu else (["GallopingLine"] if args.modes else list(build.FMUS))
+    if args.fmu:
+        names = [args.fmu]
+    else:
+        names = [n for n in pythonfmus if args.modes is None or registry.REGISTRY[n].has_modes]
     if args.print_nomenclature:
         for name in names:
             if len(names) > 1:
                 print(f"\n### {name}\n")
-            print(build.nomenclature(name, args.modes if name == "GallopingLine" else None))
+            print(galloping_build.nomenclature(name, registry.modes_of(name, args.modes)))
         return 0
     try:
         for name in names:
-            path = build.build_fmu(name, args.out, args.modes if name == "GallopingLine" else None)
+            path = galloping_build.build_fmu(name, args.out, registry.modes_of(name, args.modes))
             print(f"built {path}")
         if args.ssp:
             from galloping_cosim import ssp
@@ -84,7 +94,6 @@ def main(argv=None) -> int:
         print(f"build_fmu.py: error: {err}", file=sys.stderr)
         return 2
     return 0
-
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -43,9 +43,9 @@ from pathlib import Path
 import numpy as np
 
 from galloping import GallopingModel, LineParameters, coordinate_names
+from galloping_build import build_fmu, ensure_fmu
 from galloping_cosim import reference, study
 from galloping_cosim import sweep as wind_sweep
-from galloping_cosim.build import build_fmu, ensure_fmu
 
 ROOT = Path(__file__).resolve().parent.parent
 

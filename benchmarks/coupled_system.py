@@ -16,7 +16,7 @@ import time
 
 import numpy as np
 
-from galloping_cosim.build import build_fmu
+from galloping_build import build_fmu
 from galloping_cosim.master import CoSimulation
 from galloping_cosim.ssp import COUPLING, system_description
 

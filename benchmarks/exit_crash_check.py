@@ -119,7 +119,7 @@ def run_project(runs: int = 20, c_runs: int = 10, n_steps: int = 20, step: float
     ``"values"``, the outputs that took more than one value over all runs (empty: every
     run, C host and fmpy, printed the same values).
     """
-    from galloping_cosim.build import build_fmu
+    from galloping_build import build_fmu
 
     with tempfile.TemporaryDirectory(prefix="exit_crash_check_") as tmp:
         tmp = Path(tmp)

@@ -233,7 +233,7 @@ def _fmu_paths(names, fmu_dir):
             continue
         path = Path(fmu_dir) / f"{name}.fmu"
         if not path.is_file():
-            from galloping_cosim.build import build_fmu   # the installed helper package
+            from galloping_build import build_fmu   # the installed helper package
 
             path = build_fmu(name, fmu_dir)
         paths.append(path)

@@ -90,8 +90,8 @@ def kernel_overhead(native_fmu: Path, steps: int) -> dict:
     from fmpy import read_model_description
 
     from galloping import GallopingModel, LineParameters
+    from galloping_build import find_c_compiler
     from galloping_native import aot
-    from galloping_native.build import find_c_compiler
 
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
@@ -119,8 +119,7 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     from fmpy import simulate_fmu
 
-    from galloping_cosim.build import build_fmu
-    from galloping_native.build import build_native_fmu
+    from galloping_build import build_fmu, build_native_fmu
 
     with tempfile.TemporaryDirectory() as tmp:
         pythonfmu = build_fmu("GallopingLine", tmp)

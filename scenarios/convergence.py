@@ -39,8 +39,8 @@ import numpy as np
 
 from galloping import LineParameters
 from galloping.linear import natural_frequencies
+from galloping_build import ensure_fmu
 from galloping_cosim.analysis import dominant_frequency, limit_cycle_drift
-from galloping_cosim.build import ensure_fmu
 from galloping_cosim.results import simulate
 from galloping_cosim.scenario import Scenario, progress_line
 from galloping_cosim.sweep import parse_speeds

@@ -11,7 +11,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from galloping_cosim.build import ensure_fmu
+from galloping_build import ensure_fmu
 from galloping_cosim.results import Stopwatch, amplitude_table, results_dir, save_csv, simulate
 
 MODAL = ["q_v1", "q_v2", "q_w1", "q_w2", "q_theta1", "q_theta2"]

@@ -49,9 +49,9 @@ import numpy as np
 
 from galloping import LineParameters, coordinate_names
 from galloping.linear import natural_frequencies
+from galloping_build import ensure_fmu
 from galloping_cosim.analysis import (amplitude_spectrum, classify_orbit, limit_cycle_drift,
                                       peaks_of, span_envelope, spectral_peaks)
-from galloping_cosim.build import ensure_fmu
 from galloping_cosim.results import simulate
 from galloping_cosim.scenario import Scenario
 

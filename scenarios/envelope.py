@@ -54,8 +54,8 @@ import time as _time
 import numpy as np
 
 from galloping import LineParameters, coordinate_names, static_configuration
+from galloping_build import ensure_fmu
 from galloping_cosim.analysis import limit_cycle_drift, principal_axes, span_major_axis
-from galloping_cosim.build import ensure_fmu
 from galloping_cosim.results import simulate
 from galloping_cosim.scenario import Scenario, progress_line
 from galloping_cosim.sweep import parse_speeds

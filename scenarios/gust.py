@@ -19,7 +19,7 @@ import dataclasses
 import numpy as np
 
 from galloping.wind import WindParameters
-from galloping_cosim.build import ensure_fmu
+from galloping_build import ensure_fmu
 from galloping_cosim.master import CoSimulation
 from galloping_cosim.scenario import Scenario, settings
 

@@ -25,7 +25,7 @@ def fmu_dir(tmp_path_factory):
 @pytest.fixture(scope="session")
 def line_fmu(fmu_dir):
     """GallopingLine.fmu (2 modes) built from the working tree for this session."""
-    from galloping_cosim.build import build_fmu
+    from galloping_build import build_fmu
 
     return build_fmu("GallopingLine", fmu_dir)
 
@@ -33,7 +33,7 @@ def line_fmu(fmu_dir):
 @pytest.fixture(scope="session")
 def tower_fmu(fmu_dir):
     """Tower.fmu built from the working tree for this session."""
-    from galloping_cosim.build import build_fmu
+    from galloping_build import build_fmu
 
     return build_fmu("Tower", fmu_dir)
 
@@ -41,7 +41,7 @@ def tower_fmu(fmu_dir):
 @pytest.fixture(scope="session")
 def wind_fmu(fmu_dir):
     """WindGust.fmu built from the working tree for this session."""
-    from galloping_cosim.build import build_fmu
+    from galloping_build import build_fmu
 
     return build_fmu("WindGust", fmu_dir)
 
@@ -50,7 +50,7 @@ def wind_fmu(fmu_dir):
 def native_line_fmu(fmu_dir):
     """GallopingLineNative.fmu (2 modes) built from the working tree for this session
     (needs the C compiler that CI has)."""
-    from galloping_native.build import build_native_fmu
+    from galloping_build import build_native_fmu
 
     return build_native_fmu("GallopingLine", fmu_dir)
 

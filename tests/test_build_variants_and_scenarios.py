@@ -8,7 +8,7 @@ import pytest
 from fmpy import read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
 
-from galloping_cosim.build import build_fmu
+from galloping_build import build_fmu
 from conftest import ROOT, load_script
 from galloping import GallopingModel, LineParameters
 

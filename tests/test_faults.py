@@ -619,7 +619,7 @@ if __name__ != "__main__":
 
     @pytest.fixture(scope="session")
     def line_fmu_3_modes(tmp_path_factory):
-        from galloping_cosim.build import build_fmu
+        from galloping_build import build_fmu
 
         return build_fmu("GallopingLine", tmp_path_factory.mktemp("modes3"), modes=3)
 

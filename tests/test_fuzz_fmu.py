@@ -57,7 +57,7 @@ SERIES_FILES = {
 @pytest.fixture(scope="module")
 def line_1mode_fmu(fmu_dir):
     """GallopingLine_1modes.fmu (``build_fmu.py --modes 1``)."""
-    from galloping_cosim.build import build_fmu
+    from galloping_build import build_fmu
 
     return build_fmu("GallopingLine", fmu_dir, modes=1)
 
@@ -65,7 +65,7 @@ def line_1mode_fmu(fmu_dir):
 @pytest.fixture(scope="module")
 def line_4modes_fmu(fmu_dir):
     """GallopingLine_4modes.fmu (``build_fmu.py --modes 4``)."""
-    from galloping_cosim.build import build_fmu
+    from galloping_build import build_fmu
 
     return build_fmu("GallopingLine", fmu_dir, modes=4)
 

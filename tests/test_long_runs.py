@@ -146,7 +146,7 @@ def coupled_system():
     Made before any FMU is instantiated: an FMU's slave script imports
     ``galloping_fmi.pythonfmu_workarounds.exit_guard`` under its plain name, so afterwards
     ``galloping_fmi`` in this process is the FMU's carried copy (in an extraction folder
-    that fmpy may have deleted) and ``galloping_cosim.build`` can no longer import
+    that fmpy may have deleted) and ``galloping_build`` can no longer import
     ``galloping_fmi.line`` (reported as a product bug)."""
     from galloping_cosim.ssp import system_description
 

@@ -325,8 +325,7 @@ def test_no_c_compiler_is_a_clear_error_and_the_rest_builds(tmp_path):
 
 
 def test_native_variant_with_four_modes_equals_the_pythonfmu_variant(tmp_path):
-    from galloping_cosim.build import build_fmu
-    from galloping_native.build import build_native_fmu
+    from galloping_build import build_fmu, build_native_fmu
 
     a = simulate_fmu(str(build_fmu("GallopingLine", tmp_path, modes=4)), stop_time=20.0,
                      output_interval=0.05, start_values={"U": 12.0})

@@ -12,7 +12,7 @@ from fmpy.fmi2 import FMU2Slave
 from galloping import GallopingModel, LineParameters, ParameterError
 from galloping.linear import jacobian
 from galloping.parameters import ShallowCableWarning, default_quadrature_points
-from galloping_cosim.build import variable_table
+from galloping_build import variable_table
 
 REFERENCE_POINTS = 128
 

@@ -8,8 +8,8 @@ import pytest
 
 from conftest import load_script
 from galloping import LineParameters, static_configuration
+from galloping_build import ensure_fmu
 from galloping_cosim import analysis, sweep
-from galloping_cosim.build import ensure_fmu
 from galloping_cosim.results import simulate
 
 

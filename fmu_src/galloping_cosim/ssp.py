@@ -143,7 +143,7 @@ class SystemDescription:
         return self.line_modes if model == "GallopingLine" else None
 
     def fmu_file_name(self, model: str) -> str:
-        from .build import fmu_file_name
+        from galloping_build.registry import fmu_file_name
 
         return fmu_file_name(model, self.modes_of(model))
 
@@ -156,7 +156,7 @@ class SystemDescription:
         there by :func:`galloping_cosim.build.ensure_fmu` when missing or older than the
         sources (``ensure=False``: taken as they are, so that several runs use the very
         same files while the sources change)."""
-        from .build import default_dist, ensure_fmu
+        from galloping_build import default_dist, ensure_fmu
 
         if ensure:
             built = {m: ensure_fmu(m, self.modes_of(m), out_dir=fmu_dir) for m in self.models()}
@@ -178,7 +178,7 @@ class SystemDescription:
     def validate(self) -> "SystemDescription":
         """Check names against the FMUs' variable tables and that every connected input
         is fed once and typed alike; returns self."""
-        from .build import variable_table
+        from galloping_build.registry import variable_table
 
         tables = {m: {v.name: v for v in variable_table(m, self.modes_of(m))} for m in self.models()}
         fed: dict[tuple[str, str], str] = {}
@@ -227,7 +227,7 @@ def line_values(p, start: Mapping[str, float] | float | None = None) -> dict:
     the outputs; the others 0) or one amplitude on q_v1, q_v2, q_w1, q_w2 as the FMU's
     default; None keeps the FMU's default (0.01 m there).
     """
-    from .build import variable_table
+    from galloping_build.registry import variable_table
 
     N = int(p.n_modes)
     values: dict[str, float | int] = {}
@@ -430,7 +430,7 @@ def ssd_bytes(description: SystemDescription, sources: Mapping[str, str],
               ssv_sources: Mapping[str, str], start_time: float = 0.0) -> bytes:
     """``SystemStructure.ssd`` of a description; ``sources``: FMU model -> path in the
     package; ``ssv_sources``: instance -> its .ssv path in the package."""
-    from .build import variable_table
+    from galloping_build.registry import variable_table
 
     root = ET.Element(_q("ssd", "SystemStructureDescription"), version="1.0",
                       name=description.name, generationTool="galloping_cosim.ssp")
@@ -492,7 +492,7 @@ def write_ssp(out_dir: Path | str | None = None, spans: int | None = None, wind_
     project's sources (``ensure=False``: used as they are). ``description`` writes a ready
     description instead (the other system arguments are then ignored).
     """
-    from .build import default_dist, variable_table
+    from galloping_build.registry import default_dist, variable_table
 
     out_dir = Path(out_dir) if out_dir is not None else default_dist()
     out_dir.mkdir(parents=True, exist_ok=True)

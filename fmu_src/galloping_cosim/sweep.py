@@ -21,7 +21,7 @@ import numpy as np
 
 from galloping import coordinate_names
 
-from .build import ensure_fmu
+from galloping_build import ensure_fmu
 from .results import amplitude_table, results_dir, simulate
 from .study import run_study
 
