@@ -1,5 +1,9 @@
 """The one FMI core and the build registry, in process: every FMU's table is complete and
-in its model's order, each contract has one source (ranges, requirements, version)."""
+in its model's order, each contract has one source (ranges, requirements, version); the
+build's imports run downward and its old module paths still work, with a warning."""
+import ast
+import importlib
+import sys
 import tomllib
 import zipfile
 from pathlib import Path
@@ -9,15 +13,15 @@ import pytest
 
 import galloping
 from galloping.parameters import LINE_RANGES
-from galloping_cosim import build
+from galloping_build import registry
 from galloping_fmi.variables import UNITS, Variable, check_order
 
 ROOT = Path(__file__).resolve().parent.parent
 
 
-@pytest.mark.parametrize("name", sorted(build.FMUS))
+@pytest.mark.parametrize("name", sorted(registry.FMUS))
 def test_every_table_groups_causalities_and_has_units_and_descriptions(name):
-    table = build.variable_table(name)
+    table = registry.variable_table(name)
     order = [v.causality for v in table]
     groups = [c for i, c in enumerate(order) if i == 0 or order[i - 1] != c]
     assert groups == [c for c in ("input", "output", "parameter") if c in order], groups
@@ -52,7 +56,7 @@ def test_companion_bounds_come_from_the_physics_ranges(name, ranges):
     module, attr = ranges.rsplit(".", 1)
     table = getattr(importlib.import_module(module), attr)
     checked = 0
-    for v in build.variable_table(name):
+    for v in registry.variable_table(name):
         if v.name in table:
             assert (v.minimum, v.maximum) == (table[v.name].minimum, table[v.name].maximum), v.name
             checked += 1
@@ -72,6 +76,72 @@ def test_fmu_requirements_and_version_have_one_source(line_fmu):
 
 def test_modes_option_is_refused_for_companion_fmus():
     with pytest.raises(ValueError, match="GallopingLine only"):
-        build.build_config(build.FMUS["Tower"], modes=4)
+        registry.build_config(registry.FMUS["Tower"], modes=4)
     with pytest.raises(ValueError, match="must be >= 1"):
-        build.build_config(build.FMUS["GallopingLine"], modes=0)
+        registry.build_config(registry.FMUS["GallopingLine"], modes=0)
+
+
+def test_registry_file_names_follow_each_entry_and_refuse_modes_without_variants():
+    assert registry.fmu_file_name("GallopingLine") == "GallopingLine.fmu"
+    assert registry.fmu_file_name("GallopingLine", 2) == "GallopingLine.fmu"
+    assert registry.fmu_file_name("GallopingLine", 4) == "GallopingLine_4modes.fmu"
+    assert registry.fmu_file_name("GallopingLineNative", 1) == "GallopingLineNative_1modes.fmu"
+    assert registry.fmu_file_name("WindGust") == "WindGust.fmu"
+    with pytest.raises(ValueError, match="GallopingLine only, not to Tower"):
+        registry.fmu_file_name("Tower", 3)
+    with pytest.raises(ValueError, match="'Pylon': must be one of GallopingLine, Tower"):
+        registry.fmu_file_name("Pylon")
+
+
+def test_every_native_entry_is_the_twin_of_a_pythonfmu_fmu_with_a_model_file():
+    natives = [e for e in registry.REGISTRY.values() if e.kind == "native"]
+    assert [e.name for e in natives] == ["GallopingLineNative"]
+    for e in natives:
+        twin = registry.REGISTRY[e.twin_of]
+        assert twin.kind == "pythonfmu" and e.spec is twin.spec and e.has_modes == twin.has_modes
+        assert registry.native_twin(e.twin_of) is e
+        assert (ROOT / "fmu_src" / "galloping_native" / "c" / e.model_file).is_file()
+    assert registry.native_twin("Tower") is None
+    assert sorted(registry.FMUS) == ["GallopingLine", "Tower", "WindGust"]
+
+
+def _imported_packages(path: Path) -> set[str]:
+    tree = ast.parse(path.read_text())
+    found = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            found.update(a.name.split(".")[0] for a in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+            found.add(node.module.split(".")[0])
+    return found
+
+
+@pytest.mark.parametrize("package,forbidden", [
+    ("galloping_native", {"galloping_build", "galloping_cosim"}),
+    ("galloping_build", {"galloping_cosim"}),
+])
+def test_the_build_imports_run_downward_only(package, forbidden):
+    shims = {"build.py"}   # the deprecated old paths re-export from above, by design
+    for path in sorted((ROOT / "fmu_src" / package).glob("*.py")):
+        if path.name in shims and package == "galloping_native":
+            continue
+        assert not _imported_packages(path) & forbidden, path.name
+
+
+@pytest.mark.parametrize("old,new,names", [
+    ("galloping_cosim.build", "galloping_build", ["build_fmu", "ensure_fmu", "FMUS", "variable_table",
+                                                  "default_dist", "complete_model_description",
+                                                  "fmu_file_name", "build_config", "nomenclature"]),
+    ("galloping_native.build", "galloping_build.native", ["build_native_fmu", "NativeBuildError",
+                                                          "find_c_compiler", "native_file_name",
+                                                          "model_table_header", "range_of"]),
+    ("galloping_fmi.documentation", "galloping_build.documentation", ["documentation_html",
+                                                                      "nomenclature_markdown"]),
+])
+def test_old_build_paths_still_work_and_warn(monkeypatch, old, new, names):
+    monkeypatch.delitem(sys.modules, old, raising=False)
+    with pytest.warns(DeprecationWarning, match=f"{old} is deprecated: import from {new}"):
+        shim = importlib.import_module(old)
+    current = importlib.import_module(new)
+    for name in names:
+        assert getattr(shim, name) is getattr(current, name), name
