@@ -134,7 +134,7 @@ def test_the_build_imports_run_downward_only(package, forbidden):
                                                   "fmu_file_name", "build_config", "nomenclature"]),
     ("galloping_native.build", "galloping_build.native", ["build_native_fmu", "NativeBuildError",
                                                           "find_c_compiler", "native_file_name",
-                                                          "model_table_header", "range_of"]),
+                                                          "model_table_header", "contract_headers"]),
     ("galloping_fmi.documentation", "galloping_build.documentation", ["documentation_html",
                                                                       "nomenclature_markdown"]),
 ])

@@ -12,8 +12,10 @@ documentation and default experiment; its own model identifier (the entry's name
 - the kernel's entry points compiled ahead of time (:mod:`galloping_native.aot`),
 - the one FMI core ``c/fmi2_core.c`` and the entry's model file (``c/line_model.c``),
 - the headers generated here, one function each (:func:`generated_headers`):
-  ``galloping_kernel.h`` (:func:`kernel_header`) and ``model_table.h``
-  (:func:`model_table_header`, from the variable table and ``LINE_RANGES``),
+  ``galloping_kernel.h`` (:func:`kernel_header`), ``model_table.h``
+  (:func:`model_table_header`, from the variable table and ``LINE_RANGES``), and the
+  contracts' rules and messages (:func:`contract_headers`, written by
+  :mod:`galloping_native.codegen`: ``fmi_contract.h`` and the entry's model contract),
 
 linked by the C compiler (``$CC``, else cc, gcc or clang) into
 ``binaries/linux64/<identifier>.so`` that needs only the C library and libm. The FMI 2.0
@@ -39,8 +41,8 @@ from xml.etree import ElementTree as ET
 
 import galloping
 import galloping_native
-from galloping import parameters as line_parameters
 from galloping_fmi.core import BUILD_CONFIG
+from galloping_native import codegen
 
 from . import documentation
 from .model_description import complete_model_description
@@ -96,21 +98,11 @@ def _platform_folder() -> str:
                            f"{platform.system()} {platform.machine()}")
 
 
-def _c_string(text: str) -> str:
-    return '"' + text.replace("\\", "\\\\").replace('"', '\\"').replace("\n", " ") + '"'
+_c_string = codegen.c_string
 
 
 def _c_double(value) -> str:
     return repr(float(value)) if value is not None else "0.0"
-
-
-def range_of(name: str):
-    """The LINE_RANGES entry (or AERO_RANGE) that validate() checks parameter ``name``
-    against, or None (the initial values q_*_start: checked by the model file)."""
-    if name.startswith("r_"):
-        return line_parameters.AERO_RANGE
-    base = re.sub(r"\d+$", "", name) if name.startswith("xi_") else name
-    return line_parameters.LINE_RANGES.get(base)
 
 
 # -- the generated C headers: one function each, all listed in generated_headers() -------
@@ -123,16 +115,17 @@ def kernel_header(aot) -> str:
 
 def model_table_header(name: str, variables, modes: int, guid: str) -> str:
     """``model_table.h``: the variable table for the C core (value reference = position),
-    each parameter's range from LINE_RANGES, VR_<name> macros and the constants the model
-    file needs; written from the same table as the XML, never by hand. ``name``: the
-    pythonfmu twin, ``modes``: Galerkin modes per direction, ``guid``: the FMU's GUID."""
+    each parameter's range (``Variable.allowed``, from LINE_RANGES), VR_<name> macros and
+    the constants the model file needs; written from the same table as the XML, never by
+    hand. ``name``: the pythonfmu twin, ``modes``: Galerkin modes per direction, ``guid``:
+    the FMU's GUID."""
     rows = []
     for v in variables:
-        r = range_of(v.name) if v.causality == "parameter" else None
-        rows.append("    {%s, %s, %s, %s, %d, %d, %d, %d, %s, %s, %s, %s}," % (
+        r = v.allowed if v.causality == "parameter" else None
+        rows.append("    {%s, %s, %s, %s, %d, %d, %d, %d, %d, %s, %s, %s, %s}," % (
             _c_string(v.name), "NV_INTEGER" if v.kind == "Integer" else "NV_REAL",
             {"input": "NV_INPUT", "output": "NV_OUTPUT", "parameter": "NV_PARAMETER"}[v.causality],
-            _c_double(v.start if v.causality != "output" else 0.0),
+            _c_double(v.start if v.causality != "output" else 0.0), int(r is not None),
             int(r is not None and r.minimum is not None), int(bool(r and r.exclusive_minimum)),
             int(r is not None and r.maximum is not None), int(bool(r and r.integer)),
             _c_double(r.minimum if r else None), _c_double(r.maximum if r else None),
@@ -160,19 +153,30 @@ def model_table_header(name: str, variables, modes: int, guid: str) -> str:
              f"#define NATIVE_N_DAMPING {n_damping}",
              f"#define VR_FIRST_INPUT {first_input}",
              f"#define VR_FIRST_OUTPUT {first_output}",
-             f"#define SHALLOW_CABLE_SLOPE2_WARN {line_parameters.SHALLOW_CABLE_SLOPE2_WARN!r}",
-             f"#define SHALLOW_CABLE_SLOPE2_MAX {line_parameters.SHALLOW_CABLE_SLOPE2_MAX!r}", ""]
+             ""]
     lines += [f"#define VR_{v.name} {i}" for i, v in enumerate(variables)]
     lines += ["", "static const NativeVariable NATIVE_VARIABLES[N_VARIABLES] = {", *rows, "};",
               "", "#endif", ""]
     return "\n".join(lines)
 
 
-def generated_headers(twin: FmuEntry, variables, modes: int, guid: str, aot) -> dict[str, str]:
+def contract_headers(twin: FmuEntry, modes: int) -> dict[str, str]:
+    """The contracts' C, file name -> text: ``fmi_contract.h`` (the FMI core's step rules
+    and messages) and the entry's model contract (``FmuEntry.contract_header``: its file
+    name and the :mod:`galloping_native.codegen` function that writes it for ``modes``).
+    Generated from Python, so the GUID's digest covers them."""
+    file_name, write = twin.contract_header
+    return {"fmi_contract.h": codegen.fmi_contract_header(), file_name: write(modes)}
+
+
+def generated_headers(twin: FmuEntry, variables, modes: int, guid: str, aot,
+                      contracts: dict[str, str] | None = None) -> dict[str, str]:
     """Every C header the build generates into the compiler's include folder: file name ->
-    text. One more generated header is one more line here."""
+    text (``contracts``: :func:`contract_headers`, when already made). One more generated
+    header is one more line here."""
     return {"galloping_kernel.h": kernel_header(aot),
-            "model_table.h": model_table_header(twin.twin_of, variables, modes, guid)}
+            "model_table.h": model_table_header(twin.twin_of, variables, modes, guid),
+            **(contract_headers(twin, modes) if contracts is None else contracts)}
 
 
 def base_model_description(spec, variables, identifier: str, guid: str) -> bytes:
@@ -262,6 +266,9 @@ def build_native_fmu(name: str = "GallopingLine", out_dir: Path | str | None = N
     for source in sorted(C_SOURCES.iterdir()):
         digest.update(source.read_bytes())
     digest.update(Path(aot.K.__file__).read_bytes())
+    contracts = contract_headers(twin, config["n_modes"])
+    for text in contracts.values():
+        digest.update(text.encode())
     guid = str(uuid.uuid5(uuid.NAMESPACE_URL, f"galloping-line:{identifier}:{digest.hexdigest()}"))
     with tempfile.TemporaryDirectory(prefix="galloping_native_") as tmp:
         build = Path(tmp)
@@ -269,7 +276,8 @@ def build_native_fmu(name: str = "GallopingLine", out_dir: Path | str | None = N
             objects = aot.compile_objects(build / "kernel")
         except aot.NativeBuildError as err:   # the kernel left a symbol to the linker
             raise NativeBuildError(str(err)) from err
-        for header, text in generated_headers(twin, variables, config["n_modes"], guid, aot).items():
+        headers = generated_headers(twin, variables, config["n_modes"], guid, aot, contracts)
+        for header, text in headers.items():
             (build / header).write_text(text)
         library = build / f"{identifier}.so"
         warnings = _compile(compiler, build, objects, twin.model_file, library)

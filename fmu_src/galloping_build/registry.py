@@ -17,10 +17,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Callable
 
 import galloping
 from galloping_fmi import line, tower, wind
 from galloping_fmi.core import FmuSpec
+from galloping_native import codegen
 
 #: The kinds of build (the module of galloping_build that builds each).
 KINDS = ("pythonfmu", "native")
@@ -37,6 +39,8 @@ class FmuEntry:
         for N other than the spec's default ``n_modes``
     model_file : native only: the C model file in ``galloping_native/c``
     twin_of : native only: the pythonfmu FMU whose variable table and behaviour it shares
+    contract_header : native only: (file name, ``n_modes -> C text``) of the model file's
+        generated contract header (:mod:`galloping_native.codegen`)
     """
 
     name: str
@@ -45,6 +49,7 @@ class FmuEntry:
     has_modes: bool = False
     model_file: str | None = None
     twin_of: str | None = None
+    contract_header: tuple[str, Callable[[int], str]] | None = None
 
     def __post_init__(self):
         if self.kind not in KINDS:
@@ -52,9 +57,10 @@ class FmuEntry:
         if self.has_modes != ("n_modes" in self.spec.config_defaults):
             raise ValueError(f"FMU {self.name!r}: has_modes = {self.has_modes} but its spec "
                              f"{'lacks' if self.has_modes else 'has'} an n_modes default")
-        if (self.kind == "native") != (self.model_file is not None and self.twin_of is not None):
+        named = [f is not None for f in (self.model_file, self.twin_of, self.contract_header)]
+        if not all(named) if self.kind == "native" else any(named):
             raise ValueError(f"FMU {self.name!r}: a native FMU, and only one, names its "
-                             "model_file and twin_of")
+                             "model_file, twin_of and contract_header")
 
     @property
     def default_modes(self) -> int | None:
@@ -78,7 +84,8 @@ REGISTRY: dict[str, FmuEntry] = {e.name: e for e in (
     # the tower's exact step needs scipy's matrix exponential and the wind's turbulence
     # numpy's random generator: only the line has a native twin (README, native FMU)
     FmuEntry(line.SPEC.name + "Native", "native", line.SPEC, has_modes=True,
-             model_file="line_model.c", twin_of=line.SPEC.name),
+             model_file="line_model.c", twin_of=line.SPEC.name,
+             contract_header=("line_contract.h", codegen.line_contract_header)),
 )}
 
 #: The pythonfmu FMUs' specs by name (``python build_fmu.py`` builds these).
