@@ -32,7 +32,9 @@ then fmi2Fatal is returned; an input the model refuses (for the line: a non-fini
 negative wind), a non-positive step, a step that does not start at the current time or a
 diverging state make fmi2DoStep return fmi2Discard with a message, and the state stays at the
 last good communication point. Parameters set after initialisation are ignored with a
-warning. Messages reach the importer's logger when logging is on (fmpy: debug_logging=True)."""
+warning. Warnings, discards and errors reach the importer's logger with logging on or off
+(on Linux x86-64; elsewhere only with logging on); debug messages only when it is on (fmpy:
+debug_logging=True)."""
 
 NATIVE_STATUS_NOTE = """This is the native build: a shared library compiled from the package's kernel
 (numba ahead of time) and a C FMI layer; it needs no Python. Statuses follow the
@@ -75,6 +77,24 @@ def nomenclature(name: str, modes: int | None = None) -> str:
     return nomenclature_markdown(variable_table(name, modes))
 
 
+def _rules_html(rules) -> str:
+    """The rules that depend on other quantities, as a table (galloping.rules.Rule)."""
+    esc = html.escape
+    rows = []
+    for r in rules:
+        used = " ".join([r.holds] + [e for _, e in r.terms])
+        where = "; ".join([f"{name} = {expression}" for name, expression in r.terms]
+                          + [f"{name} = {value:g}" for name, value in r.constants if name in used])
+        rows.append(f"<tr><td><code>{esc(r.name)}</code></td><td><code>{esc(r.holds)}</code>"
+                    f"{'<br>where ' + esc(where) if where else ''}</td><td>{r.severity}</td>"
+                    f"<td>{esc(r.meaning)}</td></tr>")
+    return ("<h2>Rules that depend on other quantities</h2><p>Checked after each variable's "
+            "own range (min and max in the variable table below); the first that fails is reported, by name. Both the "
+            "pythonfmu and the native build check these same rules.</p>\n<table><tr><th>variable"
+            "</th><th>must hold</th><th>if not</th><th>meaning</th></tr>\n" + "\n".join(rows)
+            + "\n</table>")
+
+
 def documentation_html(spec, variables: list[Variable], version: str, config: dict,
                        title: str | None = None, status_note: str = STATUS_NOTE,
                        host_note: str | None = None, built_with: str = "built with pythonfmu") -> str:
@@ -89,6 +109,8 @@ def documentation_html(spec, variables: list[Variable], version: str, config: di
     variant = "".join(f", {k} = {v}" for k, v in sorted(config.items()))
     sections = "\n".join(f"<h2>{esc(title)}</h2><pre>{esc(text)}</pre>"
                          for title, text in spec.documentation)
+    if spec.rules is not None:
+        sections += "\n" + _rules_html(spec.rules({**spec.config_defaults, **config}))
     return f"""<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8"><title>{esc(title)} FMU</title>
 <style>body{{font-family:sans-serif;max-width:60em;margin:2em auto}}td,th{{border-bottom:1px solid #ccc;padding:2px 6px;text-align:left}}pre{{background:#f4f4f4;padding:1em;overflow-x:auto;white-space:pre-wrap}}</style>

@@ -58,7 +58,7 @@ class FmuEntry:
             raise ValueError(f"FMU {self.name!r}: has_modes = {self.has_modes} but its spec "
                              f"{'lacks' if self.has_modes else 'has'} an n_modes default")
         named = [f is not None for f in (self.model_file, self.twin_of, self.contract_header)]
-        if not all(named) if self.kind == "native" else any(named):
+        if (not all(named)) if self.kind == "native" else any(named):
             raise ValueError(f"FMU {self.name!r}: a native FMU, and only one, names its "
                              "model_file, twin_of and contract_header")
 

@@ -34,7 +34,6 @@ nomenclature.
 """
 from __future__ import annotations
 
-import importlib
 import json
 import math
 import sys
@@ -49,7 +48,9 @@ from pythonfmu import (Boolean, DefaultExperiment, Fmi2Causality, Fmi2Slave, Fmi
 from pythonfmu.enums import Fmi2Status
 
 from . import contract
-from .pythonfmu_workarounds import carried, exit_guard
+from .physics import galloping
+from .pythonfmu_workarounds import exit_guard
+from .pythonfmu_workarounds.importer_log import ImporterLog
 from .pythonfmu_workarounds.fatal import fatal_on_error
 from .variables import Variable
 
@@ -79,6 +80,7 @@ class FmuSpec:
     variables : ``(physics package, build config) -> list[Variable]``: the variable table
     documentation : ((title, text), ...) sections of the documentation page
     default_experiment : (start [s], stop [s], step [s])
+    rules : build config -> the rules that depend on other quantities
     """
 
     name: str
@@ -89,6 +91,9 @@ class FmuSpec:
     documentation: tuple = ()
     default_experiment: tuple = (0.0, 600.0, 0.01)
     config_defaults: dict = field(default_factory=dict)
+    #: ``build config -> (galloping.rules.Rule, ...)``: the rules that depend on other
+    #: quantities (listed on the documentation page; None: the FMU has none)
+    rules: Callable[[dict], tuple] | None = None
 
     def variable_table(self, physics: ModuleType, config: dict | None = None) -> list:
         """The variable table for a build configuration (defaults filled in)."""
@@ -150,20 +155,21 @@ class CoreSlave(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
+        self._importer_log = ImporterLog.attach(kwargs.get("logger"), self.instance_name)
         spec = self.spec
         self.modelName = spec.name
-        self.physics = self._physics_package()
-        rules = self.physics.rules
+        self.physics = galloping   # the carried physics package (physics.py)
+        rules = galloping.rules
         self._step_size_ok = rules.function(contract.STEP_SIZE_OK, ("h",), contract.CONSTANTS)
         self._step_starts_now = rules.function(contract.STEP_STARTS_NOW, ("t_call", "t_fmu", "h"),
                                                contract.CONSTANTS)
-        self.version = self.physics.__version__
+        self.version = galloping.__version__
         self.description = spec.description
         start, stop, step = spec.default_experiment
         self.default_experiment = DefaultExperiment(start_time=start, stop_time=stop,
                                                     step_size=step)
         self.config = {**spec.config_defaults, **read_build_config(self.resources)}
-        self.variables: list[Variable] = spec.variables(self.physics, self.config)
+        self.variables: list[Variable] = spec.variables(galloping, self.config)
         self._vr = {v.name: i for i, v in enumerate(self.variables)}
         self._kinds = [v.kind for v in self.variables]
         self._flat = np.array([float(v.start) if v.start is not None and v.kind != "String"
@@ -219,17 +225,6 @@ class CoreSlave(Fmi2Slave):
         """Set the model's dynamic state from :meth:`model_state`'s list."""
 
     # -- values --------------------------------------------------------------------------------
-    def _physics_package(self) -> ModuleType:
-        """The physics this FMU carries in resources/ (or, in development, beside us)."""
-        res = Path(self.resources) if self.resources else None
-        if res is not None and (res / "galloping" / "__init__.py").is_file():
-            return carried.load_package(res / "galloping")
-        return carried.physics_package()
-
-    def physics_module(self, name: str) -> ModuleType:
-        """A submodule of the carried physics package (e.g. 'tower')."""
-        return importlib.import_module(f"{self.physics.__name__}.{name}")
-
     def _block(self, causality: str) -> np.ndarray:
         """A view of _flat over the contiguous block of one causality (empty if none)."""
         where = [i for i, v in enumerate(self.variables) if v.causality == causality]
@@ -264,8 +259,17 @@ class CoreSlave(Fmi2Slave):
     def log(self, msg: str, status=Fmi2Status.ok, category=None, debug=None):
         """pythonfmu's log with '%' escaped: pythonfmu 0.7.0 hands the text to the
         importer's logger as its printf format, and a '%' from a value (a file name such
-        as wind_100%.csv) then made the host read arguments that do not exist (a crash)."""
-        super().log(str(msg).replace("%", "%%"), status=status, category=category)
+        as wind_100%.csv) then made the host read arguments that do not exist (a crash).
+        A warning or worse goes straight to the importer's logger while its logging is off
+        (FMI 2.0: loggingOn governs debug messages; pythonfmu 0.7.0 would drop it, see
+        ``pythonfmu_workarounds.importer_log``)."""
+        text = str(msg).replace("%", "%%")
+        importer = getattr(self, "_importer_log", None)
+        if importer is not None and status >= Fmi2Status.warning:
+            category = category or f"logStatus{Fmi2Status(status).name.capitalize()}"
+            if importer.send(status, category, text):
+                return
+        super().log(text, status=status, category=category)
 
     # -- initialisation ----------------------------------------------------------------------
     def _refuse_call(self, call: str, rule: str):
@@ -327,7 +331,7 @@ class CoreSlave(Fmi2Slave):
         try:
             self._check_table()
             self.model = self.create_model()
-        except self.physics.ParameterError as err:
+        except galloping.ParameterError as err:
             self.log(f"{self.spec.name}: invalid parameter {err}", status=Fmi2Status.error)
             err.already_logged = True
             raise
