@@ -11,7 +11,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from galloping_cosim.build import ensure_fmu
+from galloping_build import ensure_fmu
 from galloping_cosim.results import Stopwatch, amplitude_table, results_dir, save_csv, simulate
 from galloping_cosim.scenario import check_out, check_times, failing_clearly, number
 

@@ -14,7 +14,7 @@ from fmpy.fmi1 import FMICallException
 
 from galloping import GallopingModel, LineParameters, line_rules, rules
 from galloping.parameters import LINE_RANGES
-from galloping_cosim.build import variable_table
+from galloping_build import variable_table
 from galloping_cosim.slave import Slave
 from galloping_fmi import contract
 

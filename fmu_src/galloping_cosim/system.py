@@ -54,7 +54,7 @@ class SystemDescription:
     """A coupled system: components, their parameter values, their connections.
 
     ``components``: instance name -> FMU model name (a key of
-    :data:`galloping_cosim.build.FMUS`); ``parameters``: instance -> {FMU variable name:
+    :data:`galloping_build.FMUS`); ``parameters``: instance -> {FMU variable name:
     value} (every parameter of the FMU, plus inputs that must not keep their start value);
     ``connections``: ``"src.var -> dst.var"`` strings, each input fed at most once;
     ``line_modes``: modes per direction of the GallopingLine components (its FMU variant).
@@ -81,11 +81,14 @@ class SystemDescription:
         return pairs
 
     def modes_of(self, model: str) -> int | None:
-        """The build variant of an FMU model (GallopingLine's modes), None otherwise."""
-        return self.line_modes if model == "GallopingLine" else None
+        """The build variant of an FMU model: the line's modes for an FMU with mode
+        variants (galloping_build.registry), None otherwise."""
+        from galloping_build.registry import modes_of
+
+        return modes_of(model, self.line_modes)
 
     def fmu_file_name(self, model: str) -> str:
-        from .build import fmu_file_name
+        from galloping_build.registry import fmu_file_name
 
         return fmu_file_name(model, self.modes_of(model))
 
@@ -95,10 +98,10 @@ class SystemDescription:
 
     def fmu_paths(self, fmu_dir: Path | str | None = None, ensure: bool = True) -> dict[str, Path]:
         """instance -> FMU path; the FMUs come from ``fmu_dir`` (default dist/), (re)built
-        there by :func:`galloping_cosim.build.ensure_fmu` when missing or older than the
+        there by :func:`galloping_build.ensure_fmu` when missing or older than the
         sources (``ensure=False``: taken as they are, so that several runs use the very
         same files while the sources change)."""
-        from .build import default_dist, ensure_fmu
+        from galloping_build import default_dist, ensure_fmu
 
         if ensure:
             built = {m: ensure_fmu(m, self.modes_of(m), out_dir=fmu_dir) for m in self.models()}
@@ -120,7 +123,7 @@ class SystemDescription:
     def validate(self) -> "SystemDescription":
         """Check names against the FMUs' variable tables and that every connected input
         is fed once and typed alike; returns self."""
-        from .build import variable_table
+        from galloping_build.registry import variable_table
 
         tables = {m: {v.name: v for v in variable_table(m, self.modes_of(m))} for m in self.models()}
         fed: dict[tuple[str, str], str] = {}
@@ -169,7 +172,7 @@ def line_values(p, start: Mapping[str, float] | float | None = None) -> dict:
     the outputs; the others 0) or one amplitude on q_v1, q_v2, q_w1, q_w2 as the FMU's
     default; None keeps the FMU's default (0.01 m there).
     """
-    from .build import variable_table
+    from galloping_build.registry import variable_table
 
     N = int(p.n_modes)
     values: dict[str, float | int] = p.as_variables()

@@ -43,12 +43,12 @@ MAX_BYTES = 2_000_000
 
 def build(name: str, out_dir: Path) -> Path:
     """Build FMU ``name`` (a key of :data:`OUTPUT_INTERVAL`) from the working tree into
-    ``out_dir``; the native twin with ``galloping_native.build.build_native_fmu``."""
+    ``out_dir``; the native twin with ``galloping_build.build_native_fmu``."""
     if name == "GallopingLineNative":
-        from galloping_native.build import build_native_fmu
+        from galloping_build import build_native_fmu
 
         return build_native_fmu("GallopingLine", out_dir)
-    from galloping_cosim.build import build_fmu
+    from galloping_build import build_fmu
 
     return build_fmu(name, out_dir)
 

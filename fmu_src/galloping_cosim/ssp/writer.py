@@ -105,7 +105,7 @@ def ssd_bytes(description: SystemDescription, sources: Mapping[str, str],
               ssv_sources: Mapping[str, str], start_time: float = 0.0) -> bytes:
     """``SystemStructure.ssd`` of a description; ``sources``: FMU model -> path in the
     package; ``ssv_sources``: instance -> its .ssv path in the package."""
-    from ..build import variable_table
+    from galloping_build.registry import variable_table
 
     root = ET.Element(_q("ssd", "SystemStructureDescription"), version="1.0",
                       name=description.name, generationTool="galloping_cosim.ssp")
@@ -160,14 +160,14 @@ def write_ssp(out_dir: Path | str | None = None, spans: int | None = None, wind_
               ensure: bool = True, description: SystemDescription | None = None) -> Path:
     """Write the SSP package of :func:`system_description` (same arguments) and return its
     path: ``out_dir/LineWithTowers.ssp`` (spans None) or ``out_dir/LineSection_{N}spans.ssp``;
-    ``out_dir`` defaults to :func:`galloping_cosim.build.default_dist`.
+    ``out_dir`` defaults to :func:`galloping_build.default_dist`.
 
     The FMUs are taken from ``fmu_dir`` (default: ``out_dir``), where
-    :func:`galloping_cosim.build.ensure_fmu` builds them when missing or older than the
+    :func:`galloping_build.ensure_fmu` builds them when missing or older than the
     project's sources (``ensure=False``: used as they are). ``description`` writes a ready
     description instead (the other system arguments are then ignored).
     """
-    from ..build import default_dist, variable_table
+    from galloping_build.registry import default_dist, variable_table
 
     out_dir = Path(out_dir) if out_dir is not None else default_dist()
     out_dir.mkdir(parents=True, exist_ok=True)
