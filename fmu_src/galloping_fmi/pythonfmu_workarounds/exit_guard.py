@@ -39,10 +39,8 @@ import of the model class, with its own ``globals()``::
     from galloping_fmi.line import GallopingLine
 
 pythonfmu executes that module code at every ``fmi2Instantiate`` before its release of
-defect 2, so the reference is back in time, whatever the script contains. A call from the
-class's ``__init__`` (with :func:`slave_module_globals`) comes *after* that release; it is
-accepted, but it can only help a slave script whose own functions keep its dictionary
-alive, never a thin ``from ... import Class`` script (the message then says so).
+defect 2, so the reference is back in time, whatever the script contains. A call from
+anywhere else (a class's ``__init__``, after that release) gives nothing back and says so.
 
 This module imports neither the physics nor pythonfmu nor fmpy, only the standard
 library, and :func:`protect_process` never raises. Setting the environment variable
@@ -64,7 +62,7 @@ from pathlib import Path
 
 from . import WRITTEN_FOR, applies, pythonfmu_version
 
-__all__ = ["protect_process", "last_message", "slave_module_globals", "DISABLE_ENV_VAR", "HELD_REFERENCES"]
+__all__ = ["protect_process", "last_message", "DISABLE_ENV_VAR", "HELD_REFERENCES"]
 
 #: Environment variable that disables both counter-measures when set to 1/true/yes/on.
 DISABLE_ENV_VAR = "GALLOPING_DISABLE_EXIT_GUARD"
@@ -161,14 +159,8 @@ def protect_process(module_globals: dict) -> str:
        matching release, so the dictionary keeps one spare reference and is never
        freed while the process lives.
 
-       Called from anywhere else (the class's ``__init__``, with
-       ``slave_module_globals(type(self), self.resources)``), the release has already
-       happened. Then: if the slave script's own call already gave this dictionary its
-       reference, nothing more is added; else, if the dictionary is still the intact
-       ``__dict__`` of the slave module (its functions kept it alive), one reference is
-       given back (late) and the message recommends the slave-script call; else
-       (a thin script's dictionary, already freed and its memory reused) nothing is
-       added and the message says that the slave-script call is needed.
+       Called from anywhere else (the release has then already happened), nothing is
+       given back and the message says that the slave-script call is needed.
     2. **Once per loaded library** (idempotent, keyed by file and load address): adds
        ``HELD_REFERENCES`` (2) to the use count of the control block of the library's
        ``std::shared_ptr<pythonfmu::PyState>`` (defect 1), so that the double release
@@ -203,9 +195,8 @@ def protect_process(module_globals: dict) -> str:
     Parameters
     ----------
     module_globals : dict
-        ``globals()`` of the slave script, evaluated in the slave script (or, from
-        ``__init__``, the result of :func:`slave_module_globals`; None is accepted and
-        reported).
+        ``globals()`` of the slave script, evaluated in the slave script (anything else
+        is accepted and reported).
 
     Returns
     -------
@@ -244,51 +235,6 @@ def last_message() -> str:
     return _state.last_message
 
 
-def slave_module_globals(slave_class: type, resources: str | os.PathLike | None = None) -> dict | None:
-    """Return the ``__dict__`` of the slave script's module, for a call from ``__init__``.
-
-    pythonfmu 0.7.0 takes the reference of defect 2 from the module of the *slave
-    script* named in ``resources/slavemodule.txt`` (for a thin script ``from
-    galloping_fmi.x import Span``, that script's module, not ``galloping_fmi.x``). Prefer
-    ``protect_process(globals())`` in the slave script itself, which needs no lookup;
-    this helper serves a call from the class's ``__init__``, which comes after the
-    release (see :func:`protect_process`).
-
-    Parameters
-    ----------
-    slave_class : type
-        ``type(self)`` in ``__init__``. Used when ``resources`` is not given: the slave
-        module is then a module in ``sys.modules`` that holds ``slave_class`` under its
-        name and sits in a folder whose ``slavemodule.txt`` names it.
-    resources : str or os.PathLike, optional
-        The instance's resources folder (``self.resources``); its ``slavemodule.txt``
-        names the slave module exactly.
-
-    Returns
-    -------
-    dict or None
-        ``vars(sys.modules[<slave module>])``, or None when no slave module is found
-        (for example while ``pythonfmu build`` instantiates the class). Never raises.
-    """
-    try:
-        if resources is not None:
-            name = _read_slave_module_name(Path(resources))
-            module = sys.modules.get(name) if name else None
-            if module is not None:
-                return vars(module)
-        if slave_class is None:
-            return None
-        for module in list(sys.modules.values()):
-            namespace = getattr(module, "__dict__", None)
-            if (isinstance(namespace, dict)
-                    and namespace.get(slave_class.__name__) is slave_class
-                    and _is_slave_module(module)):
-                return namespace
-        return None
-    except Exception:  # never raise into an FMU constructor
-        return None
-
-
 # --------------------------------------------------------------------------------------
 # Counter-measures
 # --------------------------------------------------------------------------------------
@@ -310,23 +256,17 @@ def _protect(module_globals: dict, from_script: bool) -> str:
                  "slave module's dict)")
     elif from_script:
         _incref(module_globals)
-        _state.script_protected.add(id(module_globals))  # never freed from now on
+        # never freed from now on (kept in the process-wide state, which an FMU carrying an
+        # earlier version of this module may read)
+        _state.script_protected.add(id(module_globals))
         _state.calls += 1
         part1 = (f"slave module '{module_globals.get('__name__', '?')}' dict +1 reference "
                  f"(slave-script call {_state.calls} in this process)")
         if not _namespace_is_slave_module(module_globals):
             part1 += " [warning: not the dict of a module named in a slavemodule.txt]"
-    elif id(module_globals) in _state.script_protected:
-        part1 = (f"slave module '{module_globals.get('__name__', '?')}' dict already given its "
-                 "reference by the slave script's call: nothing added")
-    elif _namespace_is_slave_module(module_globals):
-        _incref(module_globals)
-        part1 = (f"slave module '{module_globals['__name__']}' dict +1 reference, late (after "
-                 "pythonfmu's release; safe only while the script's functions keep the dict "
-                 "alive: call protect_process(globals()) in the slave script)")
     else:
-        part1 = ("no reference given back: the dict is not a live slave-module dict (a thin "
-                 "slave script's dict is freed before __init__ runs: call "
+        part1 = ("no reference given back: not called from the slave script's module code "
+                 "(after pythonfmu's release the dict may be freed already: call "
                  "protect_process(globals()) in the slave script)")
 
     # Counter-measure 2: hold the PyState of every loaded library, once each.
