@@ -116,16 +116,25 @@ def _imported_packages(path: Path) -> set[str]:
     return found
 
 
-@pytest.mark.parametrize("package,forbidden", [
-    ("galloping_native", {"galloping_build", "galloping_cosim"}),
-    ("galloping_build", {"galloping_cosim"}),
-])
-def test_the_build_imports_run_downward_only(package, forbidden):
-    shims = {"build.py"}   # the deprecated old paths re-export from above, by design
-    for path in sorted((ROOT / "fmu_src" / package).glob("*.py")):
-        if path.name in shims and package == "galloping_native":
+#: The layers, top-down: each may import only the ones before it (and third-party code).
+LAYERS = ("galloping", "galloping_fmi", "galloping_native", "galloping_build", "galloping_cosim")
+#: The deprecated old module paths re-export from a layer below, by design (one release).
+SHIMS = {("galloping_fmi", "documentation.py"), ("galloping_native", "build.py")}
+
+
+@pytest.mark.parametrize("package", LAYERS)
+def test_imports_run_downward_only(package):
+    """No module of a layer imports a later layer; the physics imports no FMI package."""
+    forbidden = set(LAYERS[LAYERS.index(package) + 1:])
+    if package == "galloping":
+        forbidden |= {"pythonfmu", "fmpy"}
+    checked = 0
+    for path in sorted((ROOT / "fmu_src" / package).rglob("*.py")):
+        if (package, path.name) in SHIMS and path.parent.name == package:
             continue
-        assert not _imported_packages(path) & forbidden, path.name
+        assert not _imported_packages(path) & forbidden, path.relative_to(ROOT)
+        checked += 1
+    assert checked >= 3
 
 
 @pytest.mark.parametrize("old,new,names", [

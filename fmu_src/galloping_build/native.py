@@ -110,7 +110,7 @@ def _c_double(value) -> str:
 def kernel_header(aot) -> str:
     """``galloping_kernel.h``: the prototypes of the kernel's compiled entry points and the
     kernel constants the model file reads; ``aot``: the imported
-    :mod:`galloping_native.aot` (which writes it from galloping/kernel.py)."""
+    :mod:`galloping_native.aot` (which writes it from the galloping/kernel/ package)."""
     return aot.kernel_header()
 
 
