@@ -20,7 +20,8 @@ and the largest excursion of q_v1, tau, the support forces and the tower-top mot
 by at most 9.2 % at 8 m/s and 1.9 % at 12 m/s (the histories themselves drift apart in
 phase); the 10-minute ramp 2 -> 12 -> 2 m/s of this script at 0.02 s gives the load
 spectrum of 0.01 s to 0.2 % in the largest range, 0.8 % in sum(n S^4) and 1 % in the number
-of cycles. 6 h at 0.01 s would take ~25 min on a 2-core machine, at 0.02 s ~15 min.
+of cycles. 6 h at 0.02 s take about 2.5 min on a 2-core machine (measured: 2 min 29 s with
+the FMU builds); at 0.01 s about twice as long.
 
 Rainflow counting (ASTM E1049-85, section 5.4.4, by the ``rainflow`` package) of T_A and
 of the support forces FA_x, FA_y, FA_z at tower A over the whole record. Writes
