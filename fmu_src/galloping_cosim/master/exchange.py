@@ -69,8 +69,13 @@ class Exchange:
 
     def _set_current(self, entry, cur):
         """Set the instance's connected inputs to the current source values."""
+        self._set_inputs(entry, lambda e: cur[e[1]])
+
+    def _set_inputs(self, entry, value_of):
+        """Set the instance's connected inputs to ``value_of(connection entry)`` each,
+        counting the time in the FMU."""
         for setter, vrs, entries in entry.inputs:
-            values = [cur[e[1]] for e in entries]
+            values = [value_of(e) for e in entries]
             t0 = _time.perf_counter()
             try:
                 setter(vrs, values)

@@ -18,7 +18,7 @@ import numpy as np
 
 from .connections import Connection
 from .errors import CoSimulationError, StepFailed
-from .exchange import Exchange, raise_
+from .exchange import Exchange
 from .instances import Instance
 from .plan import RunPlan
 from .results import CoSimulationResult, Progress, RunStats
@@ -103,15 +103,7 @@ class Run(Exchange):
 
     def _set_held(self, entry, cur, start, slopes, half):
         """Set the instance's connected inputs to their held values."""
-        for setter, vrs, entries in entry.inputs:
-            values = [self._held(e, cur, start, slopes, half) for e in entries]
-            t0 = _time.perf_counter()
-            try:
-                setter(vrs, values)
-            except Exception as error:
-                self.fmu_time += _time.perf_counter() - t0
-                self._call(entry, setter.__name__.replace("set", "fmi2Set"), raise_, error)
-            self.fmu_time += _time.perf_counter() - t0
+        self._set_inputs(entry, lambda e: self._held(e, cur, start, slopes, half))
 
     def _macro_step(self, t, h, cur, slopes, no_rollback):
         """One macro step from ``t`` to ``t + h`` [s]; returns the values at ``t`` (``cur`` is updated)."""
