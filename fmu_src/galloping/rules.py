@@ -22,6 +22,7 @@ restates a rule or a message.
 from __future__ import annotations
 
 import ast
+import functools
 import math
 import string
 from dataclasses import dataclass
@@ -93,11 +94,17 @@ def names(expression: str) -> list[str]:
     return seen
 
 
+@functools.lru_cache(maxsize=None)
+def _compiled(expression: str):
+    """(code object, the names it reads) of an expression, made once."""
+    return (compile(ast.Expression(_floats(parse(expression))), "<rule>", "eval"),
+            tuple(names(expression)))
+
+
 def evaluate(expression: str, values: Mapping[str, float]) -> float | bool:
     """The expression's value with ``values`` bound to its names (floats, as C's doubles)."""
-    namespace = {name: float(values[name]) for name in names(expression)}
-    return eval(compile(ast.Expression(_floats(parse(expression))), "<rule>", "eval"),
-                {"__builtins__": {}, **FUNCTIONS}, namespace)
+    code, read = _compiled(expression)
+    return eval(code, {"__builtins__": {}, **FUNCTIONS}, {name: float(values[name]) for name in read})
 
 
 def _floats(tree: ast.expr) -> ast.expr:
