@@ -36,7 +36,6 @@ import shutil
 import subprocess
 import sys
 import tempfile
-import textwrap
 import time
 from pathlib import Path
 
@@ -189,64 +188,17 @@ def fine_reference_case(case: dict) -> dict:
             **{f"{n}_mean": float(m) for n, m in zip(names, mean)}}
 
 
-CHILD_STARTUP = textwrap.dedent('''
-    import json, sys, time
-    from fmpy import extract, read_model_description
-    from fmpy.fmi2 import FMU2Slave
-    md = read_model_description(sys.argv[1]); folder = extract(sys.argv[1])
-    fmu = FMU2Slave(guid=md.guid, unzipDirectory=folder,
-                    modelIdentifier=md.coSimulation.modelIdentifier, instanceName="startup")
-    t0 = time.perf_counter(); fmu.instantiate(); t1 = time.perf_counter()
-    fmu.setupExperiment(startTime=0.0); fmu.enterInitializationMode(); fmu.exitInitializationMode()
-    t2 = time.perf_counter(); fmu.doStep(0.0, 0.05); t3 = time.perf_counter()
-    fmu.terminate(); fmu.freeInstance()
-    print(json.dumps({"instantiate": t1 - t0, "first_step": t3 - t2, "folder": str(folder)}))
-''')
-
-CHILD_NUMBA_FLOOR = textwrap.dedent('''
-    import importlib.util, json, sys, time
-    import numpy, fmpy.fmi2                      # what an fmpy host has loaded already
-    t0 = time.perf_counter()
-    import numba                                 # noqa: F401
-    spec = importlib.util.spec_from_file_location("numba_floor", sys.argv[1])
-    module = importlib.util.module_from_spec(spec)
-    sys.modules["numba_floor"] = module
-    spec.loader.exec_module(module)
-    module.f(1.0)                                # one cached function: load, no compile
-    print(json.dumps({"seconds": time.perf_counter() - t0}))
-''')
-
-NUMBA_FLOOR_MODULE = "from numba import njit\n\n\n@njit(cache=True)\ndef f(x):\n    return x + 1.0\n"
-
-CHILD_ONE_RUN = textwrap.dedent('''
-    import json, resource, sys
-    from fmpy import simulate_fmu
-    simulate_fmu(sys.argv[1], stop_time=float(sys.argv[2]), output_interval=0.05,
-                 start_values={"U": 5.0})
-    print(json.dumps({"maxrss_kib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss}))
-''')
-
-CHILD_SWEEP = textwrap.dedent('''
-    import json, os, resource, sys, time
-    from galloping_cosim import sweep as wind_sweep
-    if __name__ == "__main__":
-        speeds = json.loads(sys.argv[2]); T = float(sys.argv[3])
-        t0 = time.perf_counter(); c0 = os.times()
-        rows = wind_sweep.run(speeds, stop_time=T, step=0.05, out_csv=sys.argv[4], progress=False)
-        wall = time.perf_counter() - t0; c1 = os.times()
-        print(json.dumps({"wall": wall, "ok": sum(r["status"] == "ok" for r in rows),
-                          "children_cpu": (c1.children_user - c0.children_user)
-                                          + (c1.children_system - c0.children_system),
-                          "self_maxrss_kib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss,
-                          "children_maxrss_kib": resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss}))
-''')
+#: the child programs, each run in a fresh process (documented in each file)
+CHILDREN = Path(__file__).resolve().parent / "children"
 
 
-def run_child(code: str, *args, env=None, timeout=900) -> dict:
-    out = subprocess.run([sys.executable, "-c", code, *map(str, args)], capture_output=True,
-                         text=True, env=env, timeout=timeout, cwd=ROOT)
+def run_child(name: str, *args, env=None, timeout=900) -> dict:
+    """Run ``benchmarks/children/<name>`` in a fresh interpreter (working folder: the
+    repository root) with ``args``; its last stdout line, parsed as JSON."""
+    out = subprocess.run([sys.executable, str(CHILDREN / name), *map(str, args)],
+                         capture_output=True, text=True, env=env, timeout=timeout, cwd=ROOT)
     if out.returncode != 0:
-        raise RuntimeError(f"child failed ({out.returncode}): {out.stderr[-2000:]}")
+        raise RuntimeError(f"child {name} failed ({out.returncode}): {out.stderr[-2000:]}")
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
@@ -387,9 +339,9 @@ def section_startup(rep: Report, fmu: Path, tmp: Path):
     env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
     env["GALLOPING_CACHE_DIR"] = str(cache)
     count = lambda: sorted(str(p.relative_to(cache)) for p in cache.rglob("*.nb[ic]"))  # noqa: E731
-    cold = run_child(CHILD_STARTUP, fmu, env=env)
+    cold = run_child("startup.py", fmu, env=env)
     after_cold = count()
-    warm = run_child(CHILD_STARTUP, fmu, env=env)
+    warm = run_child("startup.py", fmu, env=env)
     after_warm = count()
     rep.figure("3", "cold (empty kernel cache, compile included): instantiate",
                f"{cold['instantiate']:.2f} s (first doStep {cold['first_step'] * 1e3:.2f} ms)",
@@ -397,11 +349,11 @@ def section_startup(rep: Report, fmu: Path, tmp: Path):
     rep.figure("3", "warm (second process, new extraction folder): instantiate",
                f"{warm['instantiate']:.2f} s (first doStep {warm['first_step'] * 1e3:.2f} ms)",
                "<= 0.5 s", warm["instantiate"] + warm["first_step"] <= 0.5)
-    floor_src = tmp / "numba_floor" / "numba_floor.py"
+    floor_src = tmp / "numba_floor" / "numba_floor.py"      # numba caches beside it
     floor_src.parent.mkdir()
-    floor_src.write_text(NUMBA_FLOOR_MODULE)
-    run_child(CHILD_NUMBA_FLOOR, floor_src, env=env)          # compiles and caches f
-    numba_floor = run_child(CHILD_NUMBA_FLOOR, floor_src, env=env)["seconds"]
+    shutil.copyfile(CHILDREN / "numba_floor_function.py", floor_src)
+    run_child("numba_floor.py", floor_src, env=env)           # compiles and caches f
+    numba_floor = run_child("numba_floor.py", floor_src, env=env)["seconds"]
     rep.figure("3", "numba's own start-up in a fresh process (import + one cached function)",
                f"{numba_floor:.2f} s (the floor under the warm figure)")
     rep.figure("3", "recompiled in the warm process",
@@ -419,7 +371,7 @@ def section_sweep(rep: Report, fmu: Path, tmp: Path, speeds, T: float, reps: int
     one, _ = best_of(reps, lambda: simulate_fmu(str(fmu), stop_time=T, output_interval=0.05,
                                                 start_values={"U": U}, output=names))
     out_csv = tmp / "sweep.csv"
-    res = run_child(CHILD_SWEEP, ROOT, json.dumps(list(speeds)), T, out_csv)
+    res = run_child("sweep.py", json.dumps(list(speeds)), T, out_csv)
     ratio = res["wall"] / (n * one)
     cores = os.cpu_count() or 1
     full = n == 40 and T == 600.0   # a short sweep is all start-up: graded only in full
@@ -538,7 +490,7 @@ def main(argv=None) -> int:
         section_sweep(rep, fmu, tmp, speeds, sweep_T, min(reps, 2))
         section_scaling(rep, tmp, scale_T, min(reps, 2))
         print("\n6. memory", flush=True)
-        one = run_child(CHILD_ONE_RUN, fmu, 600.0)
+        one = run_child("one_run.py", fmu, 600.0)
         rep.figure("6", "peak RSS of one simulation (fresh process, simulate_fmu 600 s)",
                    f"{one['maxrss_kib'] / 1024:.0f} MiB")
     finally:

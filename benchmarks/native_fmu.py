@@ -33,32 +33,11 @@ import numpy as np
 
 HERE = Path(__file__).resolve().parent
 
-_INSTANTIATE = r"""
-import json, sys, time
-from fmpy import extract, read_model_description
-from fmpy.fmi2 import FMU2Slave
-path = sys.argv[1]
-md = read_model_description(path)
-folder = extract(path)
-times = []
-for i in range(6):
-    t = time.perf_counter()
-    fmu = FMU2Slave(guid=md.guid, unzipDirectory=folder,
-                    modelIdentifier=md.coSimulation.modelIdentifier, instanceName=f"i{i}")
-    fmu.instantiate()
-    fmu.setupExperiment(startTime=0.0)
-    fmu.enterInitializationMode()
-    fmu.exitInitializationMode()
-    times.append(time.perf_counter() - t)
-    fmu.terminate()
-    fmu.freeInstance()
-print(json.dumps(times))
-"""
-
-
 def instantiate_times(fmu: Path) -> tuple[float, float]:
-    p = subprocess.run([sys.executable, "-c", _INSTANTIATE, str(fmu)], capture_output=True,
-                       text=True, check=True)
+    """(first, mean of the next 5) instantiate .. exitInitializationMode wall times [s] in
+    a fresh process: the child ``children/instantiate_times.py``."""
+    p = subprocess.run([sys.executable, str(HERE / "children" / "instantiate_times.py"), str(fmu)],
+                       capture_output=True, text=True, check=True)
     times = json.loads(p.stdout.strip().splitlines()[-1])
     return times[0], float(np.mean(times[1:]))
 
