@@ -19,13 +19,14 @@ Figures (U = 5 m/s, default FMU: 2 modes per direction, 16 quadrature points):
 5. cost per simulated second against N modes and n_quad points (GallopingModel, and the
    FMU for each N at n_quad = 16).
 6. peak resident memory of one simulation and of the sweep.
-Accuracy: every timed configuration against DOP853 at rtol = 1e-10 (benchmarks/
+Accuracy: every timed configuration against DOP853 at rtol = 1e-10 (galloping_cosim/
 reference.py) or against the kernel at a 10x smaller internal step (itself checked against
 DOP853 here): limit-cycle amplitude and mean of every modal coordinate within 1e-5 of the
 amplitude (the largest one of the same unit); the largest deviation of the whole time
 history is printed beside, for information.
 Timings are best-of-n wall times; the machine's load average is printed, because other
-processes on the same cores slow every figure (the sweep's most).
+processes on the same cores slow every figure (the sweep's most). Sections 3, 4 and 6 run
+their measurements in fresh processes: the documented scripts of benchmarks/children/.
 """
 from __future__ import annotations
 
