@@ -1,5 +1,5 @@
 """Accuracy is not traded for speed (issue 3): the FMU and the package agree with an
-independent numpy + scipy implementation of the equations (benchmarks/reference.py)
+independent numpy + scipy implementation of the equations (galloping_cosim/reference.py)
 integrated by DOP853 at tight tolerance, to 1e-5 of the limit-cycle amplitude."""
 import numpy as np
 import pytest
