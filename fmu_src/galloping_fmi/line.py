@@ -118,7 +118,6 @@ def line_variables(physics, config: dict, start_amplitude: float = 0.01) -> list
     return V
 
 
-
 class GallopingLineAdapter(CoreSlave):
     """FMI 2.0 co-simulation slave of one galloping span (docs/MODEL.md s.3-7)."""
 
@@ -136,7 +135,7 @@ class GallopingLineAdapter(CoreSlave):
         follows D (D/2) unless the importer set it."""
         values = {v.name: self.value(v.name) for v in self.variables if v.causality == "parameter"}
         return galloping.LineParameters.from_variables(values, self.n_modes,
-                                                          r_c_follows_d=not self.was_set("R_c"))
+                                                       r_c_follows_d=not self.was_set("R_c"))
 
     def _initial_state(self) -> np.ndarray:
         """From the q_*_start parameters; ParameterError for a value that is not finite or
@@ -144,7 +143,7 @@ class GallopingLineAdapter(CoreSlave):
         names = galloping.coordinate_names(self.n_modes)
         values = {"l": self.model.params.l, **{f"{n}_start": self.value(f"{n}_start") for n in names}}
         galloping.parameters.check_rules(galloping.line_rules.initial_value_rules(self.n_modes),
-                                            values)
+                                         values)
         return self.model.initial_state({n: values[f"{n}_start"] for n in names})
 
     def create_model(self):
