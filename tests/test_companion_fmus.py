@@ -19,7 +19,8 @@ TURBULENT = {"U_mean": 8.0, "turbulence_intensity": 0.15, "seed": 7,
 
 def test_tower_fmu_equals_the_tower_model(tower_fmu):
     """Changed forces on both sides: the FMU's outputs are the model's, step by step."""
-    p = TowerParameters.for_spans()      # the FMU's defaults: between two default spans
+    # the FMU's defaults: between two default spans, the forces held (no line stiffness)
+    p = TowerParameters.for_spans(line_stiffness_x=0.0, line_stiffness_y=0.0, line_stiffness_z=0.0)
     model = TowerModel(p)
     state = model.initial_state()
     forces = np.array([p.F1_x_static - 800.0, p.F1_y_static + 300.0, 120.0,

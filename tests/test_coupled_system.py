@@ -5,6 +5,8 @@ import numpy as np
 import pytest
 
 from galloping.tower import TowerModel, TowerParameters
+from galloping.tower_prediction import INPUT_NAMES as PREDICTION_INPUTS
+from galloping.tower_prediction import LinePrediction
 from galloping_cosim.master import CoSimulation
 from galloping_cosim.slave import Slave
 from galloping_cosim.ssp import system_description
@@ -43,23 +45,35 @@ def test_line_between_rigid_towers_equals_the_line_alone(fmu_dir, line_fmu, towe
 
 def test_flexible_towers_move_with_the_forces_of_the_line(fmu_dir, line_fmu, tower_fmu, wind_fmu):
     """Tower A's recorded motion is what its own equation gives for the recorded line
-    forces (classical Gauss-Seidel: the line steps first, so the tower sees the line's
-    force at the end of each step and holds it, with its line-stiffness predictor, over
-    its own step)."""
-    rec = ["line.FA_x", "line.FA_y", "line.FA_z", "towerA.u", "towerA.v", "towerA.w"]
+    forces and the reported states it predicts them from (docs/MODEL.md s.10.1; classical
+    Gauss-Seidel in the order wind, line, towerA, towerB: tower A sees the line's outputs
+    at the end of each step and tower B's of its start)."""
+    prediction = [f"towerA.{n}" for n in PREDICTION_INPUTS[7:]]      # side 2: the span
+    rec = ["line.FA_x", "line.FA_y", "line.FA_z", "towerA.u", "towerA.v", "towerA.w"] + prediction
     r = _coupled(fmu_dir, 30.0, 0.01, rec, wind_parameters={"U_mean": 8.0})   # no refresh
-    p = TowerParameters.for_spans(before=None)
+    p = TowerParameters.for_spans(before=None, line_stiffness_x=0.0, line_stiffness_y=0.0,
+                                  line_stiffness_z=0.0)
     model = TowerModel(p)
+    predict = LinePrediction(model.static_forces)
     state = model.initial_state()
     moved = []
     for i in range(1, len(r["time"])):
+        t, h = r["time"][i - 1], r["time"][i] - r["time"][i - 1]
         forces = np.array([0.0, 0.0, 0.0, r["line.FA_x"][i], r["line.FA_y"][i], r["line.FA_z"][i]])
-        model.advance(state, forces, r["time"][i] - r["time"][i - 1])
+        # from the line: its outputs at the end of the step; from tower B: at its start
+        line_part = [r[n][i] for n in prediction[:4]]
+        far_part = [r[n][i - 1] for n in prediction[4:]]
+        reported = np.array([0.0] * 7 + line_part + far_part)
+        predict.set_inputs(forces, reported)
+        predict.observe(h)
+        load, K = predict.load(t + 0.5 * h)
+        model.advance_loaded(state, load, K, h)
         moved.append(state[:3].copy())
     moved = np.array(moved)
     got = np.column_stack([r["towerA.u"][1:], r["towerA.v"][1:], r["towerA.w"][1:]])
     assert np.max(np.abs(got[:, 0])) > 1e-4           # the tower top moves along the line
     assert np.max(np.abs(got[:, 1])) > 1e-6           # and, stiffer, vertically
+    assert r["towerA.K2_x"][-1] > 1e5                 # the span's EA/L_e came through
     assert np.max(np.abs(got - moved)) <= 1e-9 * max(1.0, np.max(np.abs(got))) + 1e-12
 
 

@@ -76,6 +76,14 @@ def output_names(n_modes: int) -> list[str]:
             + ["tau", "T_A", "T_B", "FA_x", "FA_y", "FA_z", "FB_x", "FB_y", "FB_z", "alpha_l2"])
 
 
+#: Outputs of the FMUs after the kernel's (:func:`output_names`), for a tower that predicts
+#: the span's forces (docs/MODEL.md s.10.1): the support displacements uA, uB [m] at which
+#: the outputs were computed (the inputs held in the step), the axial stiffness
+#: K_x = EA/L_e [N/m] (-dFA_x/duA = dFA_x/duB = dFB_x/duA = -dFB_x/duB, s.4, s.7.3) and the
+#: time [s] of the communication point the outputs belong to.
+REPORTED_OUTPUT_NAMES = ("uA_reported", "uB_reported", "K_x", "t_out")
+
+
 def _wind_speed(inputs) -> float:
     """U [m/s] of an input vector for the step cap (kernel.cap_wind_speed: 0 when not a
     finite value >= 0; the kernel then refuses the step anyway)."""
@@ -342,6 +350,14 @@ class GallopingModel:
             out = np.empty(len(self.output_names))
         self.kernel.outputs(state, inputs, *self._out_args, out)
         return out
+
+    def reported_outputs(self, inputs: np.ndarray, time: float, out: np.ndarray) -> None:
+        """Write the outputs named by REPORTED_OUTPUT_NAMES into ``out`` (4,): uA, uB of
+        ``inputs`` [m], EA/L_e [N/m] (the assembled value, s.4) and ``time`` [s]."""
+        out[0] = inputs[_constants.IN_UA]
+        out[1] = inputs[_constants.IN_UB]
+        out[2] = self.P[_constants.P_EA_LE]
+        out[3] = time
 
     def end_slope_reactions(self, state: np.ndarray,
                             inputs: np.ndarray) -> tuple[float, float, float, float]:

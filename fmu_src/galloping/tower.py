@@ -356,10 +356,14 @@ class TowerModel:
         return dF[:3] + dF[3:]
 
     # -- stepping --------------------------------------------------------------------
-    def step_matrix(self, dt: float) -> np.ndarray:
+    def step_matrix(self, dt: float, added_stiffness_x: float = 0.0) -> np.ndarray:
         """The 6x12 matrix M with ``state(t+dt) = M [state(t), forces - static_forces]``
-        for forces constant over dt [s] (read-only; cached per dt)."""
-        M = self._cache.get(dt)
+        for forces constant over dt [s] (read-only; cached per dt). ``added_stiffness_x``
+        [N/m]: the stiffness ``K_1 + K_2`` of the prediction from reported states
+        (galloping.tower_prediction, docs/MODEL.md s.10.1), integrated exactly like
+        ``line_stiffness_x`` but with the load taken as given (:meth:`advance_loaded`)."""
+        key = dt if added_stiffness_x == 0.0 else (dt, added_stiffness_x)
+        M = self._cache.get(key)
         if M is None:
             try:
                 ok = math.isfinite(dt) and dt >= 0.0
@@ -370,9 +374,11 @@ class TowerModel:
             M = np.zeros((6, 12))
             for d in range(3):
                 # the load predicted as dF - K (u(t) - u_n): the oscillator of stiffness
-                # k + K under the constant load dF + K u_n (K = 0: the plain tower)
+                # k + K under the constant load dF + K u_n (K = 0: the plain tower); the
+                # prediction from reported states adds its K_1 + K_2 to the stiffness only
                 K = self.line_stiffness[d]
-                w = math.sqrt((self.k[d] + K) / self.mass[d])
+                K_all = K + (float(added_stiffness_x) if d == 0 else 0.0)
+                w = math.sqrt((self.k[d] + K_all) / self.mass[d])
                 C = step_coefficients(w / (2.0 * math.pi), self.c[d] / (2.0 * self.mass[d] * w),
                                       self.mass[d], float(dt))
                 M[d, (d, 3 + d, 6 + d, 9 + d)] = (C[0, 0] + C[0, 2] * K, C[0, 1], C[0, 2], C[0, 2])
@@ -380,7 +386,7 @@ class TowerModel:
             M.flags.writeable = False
             if len(self._cache) >= self.CACHE_SIZE:
                 self._cache.clear()
-            self._cache[dt] = M
+            self._cache[key] = M
         return M
 
     def advance(self, state: np.ndarray, forces, dt: float) -> None:
@@ -397,6 +403,24 @@ class TowerModel:
             self._dot(self._buf, out=state)
         except (TypeError, ValueError):   # state is not a contiguous float64 ndarray
             state[:] = self._dot(self._buf)
+
+    def advance_loaded(self, state: np.ndarray, load, added_stiffness_x: float, dt: float) -> None:
+        """Advance ``state`` in place by dt [s] under ``load - added_stiffness_x u(t) e_x``:
+        ``load`` (3,) [N] is the load less the static forces, constant over the step, and
+        the own-displacement term is integrated exactly (the prediction from reported
+        states, galloping.tower_prediction). ``line_stiffness_*`` applies as in
+        :meth:`advance`."""
+        M = self.step_matrix(dt, added_stiffness_x)
+        self._s[...] = state
+        self._dF[:3] = load
+        self._dF[3:] = 0.0
+        state[:] = M.dot(self._buf)
+
+    def accelerations(self, state: np.ndarray, load) -> np.ndarray:
+        """Accelerations (3,) [m/s^2] ``(load - c u' - k u)/mass`` for a load (3,) [N]
+        less the static forces."""
+        s = np.asarray(state, dtype=float)
+        return (np.asarray(load, dtype=float) - self.c * s[3:6] - self.k * s[:3]) / self.mass
 
     def step(self, state: np.ndarray, forces, dt: float) -> np.ndarray:
         """Pure version of :meth:`advance`: the new state."""

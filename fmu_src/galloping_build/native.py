@@ -215,7 +215,7 @@ def base_model_description(spec, variables, identifier: str, guid: str) -> bytes
         sv = ET.SubElement(model_variables, "ScalarVariable", {
             "name": v.name, "valueReference": str(vr), "description": v.description,
             "causality": v.causality,
-            "variability": "fixed" if v.causality == "parameter" else "continuous"})
+            "variability": "fixed" if v.causality == "parameter" else (v.variability or "continuous")})
         typed = ET.SubElement(sv, v.kind)
         if v.causality != "output" and v.start is not None:
             # as pythonfmu writes it (16 significant digits); the binary's defaults are exact

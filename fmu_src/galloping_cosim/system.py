@@ -26,6 +26,13 @@ an end tower has static force 0 and its inputs are set to 0 in its parameter set
 FMU's own input start values are the default span's forces, which would load an end tower
 that has no line there).
 
+Each tower predicts the forces of the spans it carries within a step from what the
+connections of :data:`PREDICTION` bring it (the span's axial stiffness, the support
+displacements and the time its forces were computed at, the far tower's displacement,
+velocity and time; docs/MODEL.md s.10.1), and the line's support inputs take the towers'
+displacements half a step ahead: a classical fixed-step Jacobi master (libcosim) then runs
+the system at 0.01 s (docs/coupling.md).
+
 This module was split out of ``galloping_cosim.ssp``, which still re-exports its names
 (``from galloping_cosim.ssp import COUPLING, system_description`` keeps working).
 """
@@ -42,10 +49,19 @@ from typing import Mapping, Sequence
 #: forces, tower accelerations). Stable and within 2 % of a converged run at 0.01 s.
 COUPLING = {"algorithm": "gauss-seidel", "extrapolation": "linear", "refresh_feedthrough": True}
 
-#: Tower outputs -> line inputs at the end they support (suffix "" for displacements).
-TOWER_TO_LINE = (("u", "u{end}"), ("v", "v{end}"), ("w", "w{end}"),
+#: Tower outputs -> line inputs at the end they support (suffix "" for displacements): what
+#: the line should hold over its next step (docs/MODEL.md s.10.1): the displacements half
+#: a step ahead and the mean accelerations over the next step; the velocities as they are.
+TOWER_TO_LINE = (("u_ahead", "u{end}"), ("v_ahead", "v{end}"), ("w_ahead", "w{end}"),
                  ("v_dot", "v{end}_dot"), ("w_dot", "w{end}_dot"),
-                 ("v_ddot", "v{end}_ddot"), ("w_ddot", "w{end}_ddot"))
+                 ("v_ddot_ahead", "v{end}_ddot"), ("w_ddot_ahead", "w{end}_ddot"))
+#: What a tower needs to predict the force of a span it carries (docs/MODEL.md s.10.1),
+#: per side: (source, output, tower input) with source "line" (the span), or "far" (the
+#: tower at the span's other end); {s} is the tower's side, {end}/{far} the span's ends.
+PREDICTION = (("line", "K_x", "K{s}_x"), ("line", "u{end}_reported", "u{s}_reported"),
+              ("line", "u{far}_reported", "u{s}_far_reported"), ("line", "t_out", "t{s}_forces"),
+              ("far", "u", "u{s}_far"), ("far", "u_dot", "u{s}_far_dot"),
+              ("far", "t_out", "t{s}_far"))
 AXES = ("x", "y", "z")
 
 
@@ -206,7 +222,7 @@ def _support_forces(p) -> tuple[tuple[float, ...], tuple[float, ...]]:
 
 def system_description(spans: int | None = None, wind_parameters=None, line_parameters=None,
                        tower_parameters=None, line_start=None, stop_time: float = 600.0,
-                       step: float = 0.001) -> SystemDescription:
+                       step: float = 0.01) -> SystemDescription:
     """The system of one span between two towers (``spans=None``: instances ``wind``,
     ``line``, ``towerA``, ``towerB``; name ``LineWithTowers``) or of a line section of N
     spans (instances ``wind``, ``line1``..``lineN``, ``tower0``..``towerN``; name
@@ -220,13 +236,13 @@ def system_description(spans: int | None = None, wind_parameters=None, line_para
     or a mapping of its fields, for every tower; its static forces are replaced by those of
     the spans each tower carries. ``line_start``: initial modal coordinates of every span
     (see :func:`line_values`; 0.0 for a line at rest). ``stop_time``/``step`` [s]: the
-    default experiment written to the SSP (0.001 s: what classical Jacobi masters such
-    as libcosim need for this system, measured in :mod:`galloping_cosim.ssp`'s docstring).
-    Every tower's ``line_stiffness_*`` [N/m] is the sum of the ``support_stiffness`` of the
-    spans it carries (docs/MODEL.md s.10.1).
+    default experiment written to the SSP (0.01 s: measured with libcosim in
+    docs/coupling.md). The towers predict the spans' forces through the connections of
+    :data:`PREDICTION` (docs/MODEL.md s.10.1); their ``line_stiffness_*`` (the older
+    predictor from their own position) is 0.
     """
     import galloping
-    from galloping.tower import TowerParameters, support_stiffness
+    from galloping.tower import TowerParameters
     from galloping.wind import WindParameters
 
     section = spans is not None
@@ -268,11 +284,10 @@ def system_description(spans: int | None = None, wind_parameters=None, line_para
     tower_base = {f.name: float(getattr(tower, f.name)) for f in dataclasses.fields(TowerParameters)}
     for k, name in enumerate(tower_names):
         values = dict(tower_base)
-        # the towers predict the force of the spans they carry within a step (a stable
-        # coupling of the line's axial stiffness, docs/MODEL.md s.10.1)
-        carried = [lines[j] for j in (k - 1, k) if 0 <= j < n]
-        for i, axis in enumerate(AXES):
-            values[f"line_stiffness_{axis}"] = float(sum(support_stiffness(q)[i] for q in carried))
+        # the towers predict the spans' forces from the PREDICTION connections
+        # (docs/MODEL.md s.10.1), not from their own position
+        for axis in AXES:
+            values[f"line_stiffness_{axis}"] = 0.0
         side1 = forces[k - 1][1] if k >= 1 else None      # FB of the span before the tower
         side2 = forces[k][0] if k < n else None            # FA of the span after it
         for side, force in (("1", side1), ("2", side2)):
@@ -292,11 +307,18 @@ def system_description(spans: int | None = None, wind_parameters=None, line_para
         for end, tower_name in (("A", tower_a), ("B", tower_b)):
             for out, inp in TOWER_TO_LINE:
                 connections.append(f"{tower_name}.{out} -> {line}.{inp.format(end=end)}")
+        # the tower at A carries the span on its side 2, the tower at B on its side 1
+        for side, end, far, tower_name, far_tower in (("2", "A", "B", tower_a, tower_b),
+                                                       ("1", "B", "A", tower_b, tower_a)):
+            for source, out, inp in PREDICTION:
+                src = line if source == "line" else far_tower
+                connections.append(f"{src}.{out.format(end=end, far=far)} -> "
+                                   f"{tower_name}.{inp.format(s=side)}")
     name = f"LineSection_{n}spans" if section else "LineWithTowers"
     return SystemDescription(name=name, components=components, parameters=parameters,
                              connections=connections, line_modes=line_modes, spans=n,
                              stop_time=float(stop_time), step=float(step)).validate()
 
 
-__all__ = ["AXES", "COUPLING", "TOWER_TO_LINE", "SystemDescription", "line_values",
+__all__ = ["AXES", "COUPLING", "PREDICTION", "TOWER_TO_LINE", "SystemDescription", "line_values",
            "system_description"]

@@ -186,7 +186,9 @@ class CoreSlave(Fmi2Slave):
         self._set_cache: dict[str, tuple] = {}
         for v in self.variables:
             self.register_variable(_PYTHONFMU_TYPE[v.kind](
-                v.name, causality=_CAUSALITY[v.causality], variability=_VARIABILITY[v.causality],
+                v.name, causality=_CAUSALITY[v.causality],
+                variability=(Fmi2Variability.discrete if v.variability == "discrete"
+                             else _VARIABILITY[v.causality]),
                 description=v.description, getter=_never_called, setter=_never_called))
         self.initialized = False
         self.terminated = False

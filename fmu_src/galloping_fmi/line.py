@@ -67,6 +67,15 @@ def line_variables(physics, config: dict, start_amplitude: float = 0.01) -> list
                          f"Force of the conductor on support {end} {text}; it {sense}"))
     add(Variable("alpha_l2", "output", "rad",
                  "Angle of attack at midspan, deviation from theta0 (radians)"))
+    # -- outputs for the towers' prediction (galloping.model.REPORTED_OUTPUT_NAMES) ----------
+    for end in ("A", "B"):
+        add(Variable(f"u{end}_reported", "output", "m",
+                     f"Longitudinal support displacement u{end} at which the outputs were computed "
+                     f"(the input held in the step): for the towers' prediction of F{end}_x"))
+    add(Variable("K_x", "output", "N/m", "Axial stiffness EA/L_e of the span against a support's "
+                 "longitudinal motion (-dFA_x/duA = dFA_x/duB): for the towers' prediction"))
+    add(Variable("t_out", "output", "s", "Time of the communication point the outputs belong to "
+                 "(for the towers' t1_forces, t2_forces)"))
     # -- parameters ------------------------------------------------------------------------
     par = [
         ("H", "N", "Horizontal static tension"),
@@ -114,7 +123,8 @@ def line_variables(physics, config: dict, start_amplitude: float = 0.01) -> list
         for k in range(1, N + 1):
             start = start_amplitude if d in ("v", "w") and k <= 2 else 0.0
             add(Variable(f"q_{d}{k}_start", "parameter", unit, f"Initial value of q_{d}{k}", start))
-    check_order(V, physics.INPUT_NAMES, physics.output_names(N))
+    check_order(V, physics.INPUT_NAMES,
+                physics.output_names(N) + list(physics.model.REPORTED_OUTPUT_NAMES))
     return V
 
 
@@ -123,12 +133,16 @@ class GallopingLineAdapter(CoreSlave):
 
     def on_instantiate(self):
         self.n_modes = int(self.config["n_modes"])
+        # the kernel's outputs, then the reported ones (galloping.model.REPORTED_OUTPUT_NAMES)
+        n = len(galloping.output_names(self.n_modes))
+        self._kernel_outputs, self._reported = self.outputs[:n], self.outputs[n:]
         # build the default model now: this loads (or compiles) the kernel at
         # instantiation, so that the first doStep is not slow
         self.model = galloping.GallopingModel(self._parameters())
         self.state = self._initial_state()
         self.model.warm_up()
-        self.model.outputs(self.state, self.inputs, self.outputs)
+        self.model.outputs(self.state, self.inputs, self._kernel_outputs)
+        self.model.reported_outputs(self.inputs, self.time, self._reported)
 
     def _parameters(self):
         """LineParameters from the current parameter values (not yet validated); R_c
@@ -163,7 +177,8 @@ class GallopingLineAdapter(CoreSlave):
         # inputs out of range (the next step refuses them by name): the outputs stay as
         # they were, finite, instead of following absurd support motion to inf
         if self.model.inputs_ok(self.inputs):
-            self.model.outputs(self.state, self.inputs, self.outputs)
+            self.model.outputs(self.state, self.inputs, self._kernel_outputs)
+            self.model.reported_outputs(self.inputs, self.time, self._reported)
 
     def model_state(self) -> list:
         return self.state.tolist()
@@ -175,8 +190,11 @@ class GallopingLineAdapter(CoreSlave):
     def advance(self, time, step):
         # hot path: a single compiled call checks the inputs, advances, rolls back on
         # failure and writes the outputs (GallopingModel.step_for_master)
-        status = self.model.step_for_master(self.state, self.inputs, step, self.outputs)
-        return self.model.refusal(status, self.state, self.inputs, step) if status else None
+        status = self.model.step_for_master(self.state, self.inputs, step, self._kernel_outputs)
+        if status:
+            return self.model.refusal(status, self.state, self.inputs, step)
+        self.model.reported_outputs(self.inputs, time + step, self._reported)
+        return None
 
 
 EQUATIONS = """Static catenary y0(x) under m g; effective length L_e = int (1 + y0_x^2)^(3/2) dx.

@@ -14,8 +14,11 @@ from dataclasses import fields
 import numpy as np
 
 from .core import CoreSlave, FmuSpec
+from .physics import galloping
 from .physics import tower as T
 from .variables import Variable, check_order
+
+P = galloping.tower_prediction
 
 _AXES = (("x", "longitudinal (+x, along the line)"), ("y", "vertical (+y up)"),
          ("z", "transverse (+z downwind)"))
@@ -27,7 +30,10 @@ def tower_variables(physics, config: dict) -> list[Variable]:
     """Inputs F1_x..F2_z [N], outputs u, v, w and their rates and accelerations, then the
     parameters of ``galloping.tower.TowerParameters``, with the defaults of a tower between
     two default spans (``TowerParameters.for_spans()``: their static forces and stiffness)."""
-    p = T.TowerParameters.for_spans()   # a tower between two default spans
+    # a tower between two default spans, its forces held (line_stiffness 0: the plain
+    # oscillator; the coupled systems predict the line's force through connections)
+    p = T.TowerParameters.for_spans(line_stiffness_x=0.0, line_stiffness_y=0.0,
+                                    line_stiffness_z=0.0)
     ranges = T.TOWER_RANGES
     V = []
     for side, text in _SIDES:
@@ -35,11 +41,15 @@ def tower_variables(physics, config: dict) -> list[Variable]:
             V.append(Variable(f"F{side}_{axis}", "input", "N",
                               f"Force of the {text} on the tower top, {word}",
                               float(getattr(p, f"F{side}_{axis}_static"))))
+    V += prediction_inputs()
     for suffix, unit, word in (("", "m", "Displacement"), ("_dot", "m/s", "Velocity"),
                                ("_ddot", "m/s2", "Acceleration")):
         for comp, (axis, text) in zip("uvw", _AXES):
+            extra = (" (with the line's force as predicted at this time when the prediction "
+                     "inputs are connected)" if suffix == "_ddot" else "")
             V.append(Variable(f"{comp}{suffix}", "output", unit,
-                              f"{word} of the tower top, {text}, from its static position"))
+                              f"{word} of the tower top, {text}, from its static position{extra}"))
+    V += prediction_outputs()
     words = {"mass": ("kg", "Modal mass of the tower-top mode"),
              "f": ("Hz", "Natural frequency of the tower-top mode"),
              "xi": ("1", "Damping ratio of the tower-top mode")}
@@ -56,8 +66,9 @@ def tower_variables(physics, config: dict) -> list[Variable]:
             V.append(Variable(f.name, "parameter", "N/m",
                               f"Stiffness of the attached line ends against the tower's own "
                               f"displacement, {word} (-dF/du, summed over the ends): predicts "
-                              "the line force within a step for a stable coupling (default: two default "
-                              "spans; 0: forces held)", float(getattr(p, f.name)),
+                              "the line force within a step from the tower's position at the step's "
+                              "start (default 0: forces held; the prediction from reported states, "
+                              "inputs K1_x.., supersedes it)", float(getattr(p, f.name)),
                               minimum=ranges[f.name].minimum, maximum=ranges[f.name].maximum))
         else:  # F1_x_static ...
             side, axis = f.name[1], f.name[3]
@@ -66,7 +77,57 @@ def tower_variables(physics, config: dict) -> list[Variable]:
                               "change of the force from it (default: a default span at rest)",
                               float(getattr(p, f.name)), minimum=ranges[f.name].minimum,
                               maximum=ranges[f.name].maximum))
-    check_order(V, T.INPUT_NAMES, T.OUTPUT_NAMES)
+    check_order(V, T.INPUT_NAMES + P.INPUT_NAMES, T.OUTPUT_NAMES + P.OUTPUT_NAMES)
+    return V
+
+
+_SIDE_WORDS = {"1": ("the span before the tower", "FB", "its A end", "the tower before"),
+               "2": ("the span after the tower", "FA", "its B end", "the tower after")}
+
+
+def prediction_inputs() -> list[Variable]:
+    """The inputs of the prediction of the line's forces (galloping.tower_prediction,
+    docs/MODEL.md s.10.1), default 0: not connected, forces held."""
+    V = []
+    text = {"K{s}_x": ("N/m", "Axial stiffness EA/L_e of {span} (connect its K_x): with the "
+                       "reported displacements it predicts F{s}_x within a step (0: held)"),
+            "u{s}_reported": ("m", "Longitudinal displacement of this support at which {span} "
+                              "computed F{s}_* (connect its u{this}_reported)"),
+            "u{s}_far_reported": ("m", "Longitudinal displacement of the far support ({far}) "
+                                  "at which {span} computed F{s}_* (connect its u{other}_reported)"),
+            "t{s}_forces": ("s", "Time at which {span} computed F{s}_* (connect its t_out): "
+                            "the forces are extrapolated from their last two times"),
+            "u{s}_far": ("m", "Longitudinal displacement of the far support of {span} "
+                         "(connect u of {tower})"),
+            "u{s}_far_dot": ("m/s", "Longitudinal velocity of the far support of {span} "
+                             "(connect u_dot of {tower})"),
+            "t{s}_far": ("s", "Time at which u{s}_far, u{s}_far_dot were computed (connect "
+                         "t_out of {tower})")}
+    for side in ("1", "2"):
+        span, this, far, tower = _SIDE_WORDS[side]
+        words = dict(s=side, span=span, far=far, tower=tower, this=this[1],
+                     other="A" if this[1] == "B" else "B")
+        for field in P.SIDE_FIELDS:
+            unit, description = text[field]
+            name = field.format(s=side)
+            V.append(Variable(name, "input", unit, description.format(**words), 0.0))
+    return V
+
+
+def prediction_outputs() -> list[Variable]:
+    """Outputs after the nine of the tower: half a step ahead, and the time."""
+    V = [Variable(f"{c}_ahead", "output", "m",
+                  f"Displacement of the tower top, {text}, half a step ahead ({c} + {c}_dot h/2, "
+                  "h the last step): the mean over the next step, for the line's support "
+                  "inputs, which are held over a step", variability="discrete")
+         for c, (axis, text) in zip("uvw", _AXES)]
+    V += [Variable(f"{c}_ddot_ahead", "output", "m/s2",
+                   f"Mean acceleration of the tower top, {text}, over a next step as long as the "
+                   f"last ({c}_dot(t + h) - {c}_dot(t))/h under the predicted force; for the line's "
+                   f"inputs {c}A_ddot, {c}B_ddot, held over a step", variability="discrete")
+          for c, (axis, text) in zip("vw", _AXES[1:])]
+    V.append(Variable("t_out", "output", "s", "Time of the communication point the outputs "
+                      "belong to (for the far-support inputs t1_far, t2_far of the next towers)"))
     return V
 
 
@@ -82,44 +143,81 @@ class TowerAdapter(CoreSlave):
         params = T.TowerParameters(**{f.name: self.value(f.name) for f in fields(T.TowerParameters)})
         model = T.TowerModel(params)
         self.state = model.initial_state()
+        self.prediction = P.LinePrediction(model.static_forces)
         return model
 
     def on_instantiate(self):
         self.state = np.zeros(6)
+        self.prediction = None
 
     def update_outputs(self):
         if self._input_violation() is None:   # else kept: the next step refuses the inputs
-            self.outputs[:] = self.model.outputs(self.state, self.inputs)
+            self._write_outputs(self.time)
+
+    def _write_outputs(self, t: float):
+        """The outputs at time t [s] from the state and the inputs (docs/MODEL.md s.10.1)."""
+        forces, out, predict = self.inputs[:6], self.outputs, self.prediction
+        if predict is None:   # before the model exists: the held forces, no history
+            out[:9] = self.model.outputs(self.state, forces)
+            out[9:12] = self.state[:3]
+            out[12:14] = out[7:9]
+            out[14] = t
+            return
+        predict.set_inputs(forces, self.inputs[6:])
+        if predict.active():
+            load, K = predict.load(t)
+            load[0] -= K * self.state[0]
+            out[:6] = self.state
+            out[6:9] = self.model.accelerations(self.state, load)
+        else:
+            out[:9] = self.model.outputs(self.state, forces)
+        out[9:12] = predict.ahead(self.state)
+        mean = predict.mean_accelerations(self.model, self.state, t)
+        out[12:14] = out[7:9] if mean is None else mean[1:]
+        out[14] = t
 
     def _input_violation(self) -> str | None:
-        """None, or the first input force that is not finite or beyond INPUT_FORCE_MAX."""
-        for name, value in zip(T.INPUT_NAMES, self.inputs.tolist()):
+        """None, or the first input that is not finite or beyond its range."""
+        for name, value in zip(T.INPUT_NAMES, self.inputs[:6].tolist()):
             if not math.isfinite(value):
                 return f"input {name} = {value!r}: must be finite"
             if abs(value) > INPUT_FORCE_MAX:
                 return f"input {name} = {value!r}: must be in [{-INPUT_FORCE_MAX:g}, {INPUT_FORCE_MAX:g}] N"
-        return None
+        return P.input_violation(self.inputs[6:])
 
     def advance(self, time, step):
-        forces = self.inputs
+        forces, reported = self.inputs[:6], self.inputs[6:]
         total = float(abs(forces).max())
         if not total <= INPUT_FORCE_MAX:   # one test for all six (NaN fails it too)
             return self._input_violation() or "an input force is out of its range"
-        before = self.state.copy()
-        self.model.advance(self.state, forces, step)
+        bad = P.input_violation(reported)
+        if bad is not None:
+            return bad
+        predict = self.prediction
+        before, history = self.state.copy(), predict.history
+        predict.set_inputs(forces, reported)
+        predict.observe(step)
+        if predict.active():
+            load, K = predict.load(time + 0.5 * step)
+            self.model.advance_loaded(self.state, load, K, step)
+        else:
+            self.model.advance(self.state, forces, step)
         if not math.isfinite(float(self.state.sum())):
             self.state[:] = before
+            predict.history = history
             return ("the tower state is no longer finite: the input forces are too large "
                     f"for the modal masses (largest |input| = {float(abs(forces).max()):.3g} N); "
                     "the state is kept at the last good point")
-        self.update_outputs()
+        self._write_outputs(time + step)
         return None
 
     def model_state(self) -> list:
-        return self.state.tolist()
+        return self.state.tolist() + self.prediction.history.tolist()
 
     def restore_model_state(self, data):
-        self.state = np.array(data, dtype=float)
+        data = np.array(data, dtype=float)
+        self.state = data[:6].copy()
+        self.prediction.history = data[6:]
         self.update_outputs()
 
 

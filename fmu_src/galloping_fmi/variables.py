@@ -45,6 +45,9 @@ class Variable:
     ``kind`` is 'Real', 'Integer', 'Boolean' or 'String'; ``causality`` 'input', 'output'
     or 'parameter'; ``unit`` a key of UNITS (Real only); ``start`` the default (inputs
     and parameters); ``minimum``/``maximum`` optional bounds written to the XML.
+    ``variability``: None (parameters fixed, the others continuous) or "discrete" for an
+    output meant to be held over the next communication step (a master that extrapolates
+    continuous outputs holds it instead).
     ``allowed`` is the physics package's range of a parameter (``galloping.parameters.Range``:
     bounds, open or closed, integer, meaning): when given, the FMI core checks the value
     against it on leaving initialisation, in table order, before the model is made (the
@@ -61,6 +64,7 @@ class Variable:
     minimum: float | None = None
     maximum: float | None = None
     allowed: object = None
+    variability: str | None = None
 
     def __post_init__(self):
         if self.allowed is not None:

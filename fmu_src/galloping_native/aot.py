@@ -192,7 +192,7 @@ def kernel_header() -> str:
     """C header of the entry points and of the kernel's constants that the model file
     reads (indices, statuses, input limits): written from the kernel, never by hand."""
     names = ["M_N", "M_NQ", "M_HEADER", "N_PARAMS", "N_INPUTS", "N_EXTRA_OUTPUTS",
-             "P_LIMIT_DISP", "P_LIMIT_THETA", "STATUS_OK", "STATUS_NOT_FINITE", "STATUS_LIMIT",
+             "P_LIMIT_DISP", "P_LIMIT_THETA", "P_EA_LE", "STATUS_OK", "STATUS_NOT_FINITE", "STATUS_LIMIT",
              "STATUS_BAD_INPUT", "STATUS_TOO_MANY_SUBSTEPS", "MAX_SUBSTEPS", "IN_U", "IN_UA",
              "IN_WB", "IN_VA_T", "IN_WB_T", "IN_VA_TT", "IN_WB_TT", "INPUT_U_MAX",
              "INPUT_RATE_MAX", "INPUT_ACCELERATION_MAX", "LIMIT_DISPLACEMENT_FRACTION",

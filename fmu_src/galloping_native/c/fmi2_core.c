@@ -153,6 +153,16 @@ static int check_range(const NativeVariable *v, double value, char *error) {
 }
 
 /* a new model from the current values: 0 on success, else the message is logged */
+/* A table with an output t_out (the line's: galloping.model.REPORTED_OUTPUT_NAMES) gets
+ * the time of the communication point its outputs belong to, as the pythonfmu core's. */
+static void stamp_time(Instance *inst) {
+#ifdef VR_t_out
+    inst->values[VR_t_out] = inst->time;
+#else
+    (void)inst;
+#endif
+}
+
 static int build_model(Instance *inst, const char *function) {
     char error[NATIVE_MESSAGE_SIZE] = "", warning[NATIVE_MESSAGE_SIZE] = "";
     NativeModel *model;
@@ -173,6 +183,7 @@ static int build_model(Instance *inst, const char *function) {
     if (inst->model) native_model_free(inst->model);
     inst->model = model;
     native_model_update_outputs(model, inst->values);
+    stamp_time(inst);
     inst->outputs_stale = 0;
     return 0;
 }
@@ -253,6 +264,7 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fm
                     stopTime, startTime);
     inst->time = startTime;
     inst->last_successful_time = startTime;
+    stamp_time(inst);
     return fmi2OK;
 }
 
@@ -600,6 +612,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
     }
     inst->time = currentCommunicationPoint + communicationStepSize;
     inst->last_successful_time = inst->time;
+    stamp_time(inst);
     inst->terminated = 0;
     inst->outputs_stale = 0;
     return fmi2OK;

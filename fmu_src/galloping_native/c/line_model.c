@@ -123,10 +123,22 @@ static void divergence_report(NativeModel *model, const double *u, double dt, in
                  found, limit_q, GL_LIMIT_THETA, note);
 }
 
+/* the outputs after the kernel's, for the towers' prediction (galloping.model.
+ * REPORTED_OUTPUT_NAMES; t_out is the core's): the support displacements held in the
+ * step and the axial stiffness EA/L_e */
+static void reported_outputs(const NativeModel *model, double *values) {
+    values[VR_uA_reported] = values[VR_uA];
+    values[VR_uB_reported] = values[VR_uB];
+    values[VR_K_x] = model->M[GL_M_HEADER + GL_P_EA_LE];
+}
+
 int native_model_step(NativeModel *model, double *values, double dt, char *error) {
     const double *u = &values[VR_FIRST_INPUT];
     int32_t status = gl_step(model->s, u, dt, model->M, model->work, &values[VR_FIRST_OUTPUT]);
-    if (status == GL_STATUS_OK) return 0;
+    if (status == GL_STATUS_OK) {
+        reported_outputs(model, values);
+        return 0;
+    }
     if (status == GL_STATUS_BAD_INPUT) {
         if (!line_check_inputs(values, error, NULL)) snprintf(error, NATIVE_MESSAGE_SIZE, "an input is out of its range");
     } else if (status == GL_STATUS_TOO_MANY_SUBSTEPS) {
@@ -141,8 +153,10 @@ int native_model_step(NativeModel *model, double *values, double dt, char *error
 void native_model_update_outputs(NativeModel *model, double *values) {
     /* inputs out of range (the next step refuses them by name): the outputs stay as they
      * were, finite */
-    if (gl_input_ok(&values[VR_FIRST_INPUT], model->M))
+    if (gl_input_ok(&values[VR_FIRST_INPUT], model->M)) {
         gl_outputs(model->s, &values[VR_FIRST_INPUT], model->M, model->work, &values[VR_FIRST_OUTPUT]);
+        reported_outputs(model, values);
+    }
 }
 
 size_t native_model_state_size(const NativeModel *model) { (void)model; return NS; }
