@@ -77,14 +77,21 @@ def test_flexible_towers_move_with_the_forces_of_the_line(fmu_dir, line_fmu, tow
     assert np.max(np.abs(got - moved)) <= 1e-9 * max(1.0, np.max(np.abs(got))) + 1e-12
 
 
+#: COUPLING at 0.01 s against 0.001 s, 20 s at 8 m/s, fraction of each signal's largest
+#: value, before the towers predicted the line's forces from reported states (measured on
+#: the commit before it, docs/coupling.md)
+BEFORE_PREDICTION = {"line.q_v1": 1.73e-3, "line.tau": 3.06e-2, "towerA.u": 2.72e-2,
+                     "towerA.v": 7.33e-3, "towerA.w": 2.47e-3}
+
+
 @pytest.mark.slow
 def test_coupling_error_of_the_recommended_scheme_shrinks_with_the_step(fmu_dir, line_fmu,
                                                                          tower_fmu, wind_fmu):
-    """COUPLING (Gauss-Seidel, linear extrapolation, consistent points) at 0.01 s and
+    """COUPLING (Gauss-Seidel, linear extrapolation, consistent points; the lines' support
+    displacements extrapolated by the master, coupling_arguments' default) at 0.01 s and
     0.005 s against 0.001 s, 20 s at 8 m/s; the table is printed (pytest -s). The
-    longitudinal loop (tau, tower u) converges at second order; the vertical and transverse
-    ones at first order, since the loop of the tower accelerations and the line's support
-    forces (both direct feedthrough) is closed with one step of delay."""
+    longitudinal loop (tau, tower u) converges at second order; the modal coordinates and
+    the vertical and transverse tower motion at first order or a little better."""
     from galloping_cosim.ssp import COUPLING
 
     record = ["line.q_v1", "line.tau", "towerA.u", "towerA.v", "towerA.w"]
@@ -107,3 +114,6 @@ def test_coupling_error_of_the_recommended_scheme_shrinks_with_the_step(fmu_dir,
     for n in record:
         assert errors[0.01][n] < 0.05, n
         assert order[n] > (1.8 if n in ("line.tau", "towerA.u") else 0.9), n
+        # at least as accurate as the scheme before the towers' prediction (the towers'
+        # own-position predictor; docs/coupling.md, "before"), 5 % for round-off
+        assert errors[0.01][n] <= 1.05 * BEFORE_PREDICTION[n], (n, errors[0.01][n])

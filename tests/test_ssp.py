@@ -119,11 +119,16 @@ def jacobi_reference(description, fmu_paths, stop_time, step, record, startup="l
             read(n)
     n_steps = int(round(stop_time / step))
     rows = np.empty((n_steps, 1 + len(record)))
+    t = 0.0
     for k in range(n_steps):
         for n in slaves:
             write(n)
+        # the times as the master forms them (the towers' prediction reads them: fmpy
+        # adds up steps, libcosim counts them)
+        t = t if startup == "fmpy" else k * step
         for n in slaves:
-            slaves[n].doStep(currentCommunicationPoint=k * step, communicationStepSize=step)
+            slaves[n].doStep(currentCommunicationPoint=t, communicationStepSize=step)
+        t += step
         for n in slaves:
             read(n)
         rows[k, 0] = (k + 1) * step
@@ -192,7 +197,9 @@ def test_package_holds_the_description(packages, fmus, spans):
     ends = [c.split("->")[1].strip() for c in got["connections"]]
     assert len(ends) == len(set(ends))
     n = 1 if spans is None else spans
-    assert len(got["connections"]) == n * (1 + 6 + 14)
+    # per span: the wind, 6 forces, 14 tower outputs for the line's supports, 2 x 7 for
+    # the towers' prediction of the span's forces (docs/MODEL.md s.10.1)
+    assert len(got["connections"]) == n * (1 + 6 + 14 + 14)
 
     # parameter values: the .ssv values are the description's, exactly
     bound = bound_parameters(path)
@@ -214,7 +221,7 @@ def test_package_holds_the_description(packages, fmus, spans):
         for axis in "xyz":  # the unused side of an end tower: input 0, not its start value
             assert (bound[tower].get(f"F{unused}_{axis}") == "0.0") if unused else \
                 f"F1_{axis}" not in bound[tower]
-    assert got["default_experiment"] == (0.0, 600.0, 0.001)
+    assert got["default_experiment"] == (0.0, 600.0, 0.005)
 
 
 def test_fmpy_reader_accepts_both_packages_in_a_fresh_process(packages):
@@ -235,8 +242,9 @@ def test_description_is_checked():
     assert d.name == "LineSection_3spans"
     # a middle tower carries two spans: both sides connected, both static forces set
     assert "line1.FB_y -> tower1.F1_y" in d.connections and "line2.FA_y -> tower1.F2_y" in d.connections
-    assert "tower1.v_ddot -> line1.vB_ddot" in d.connections
-    assert "tower1.v_ddot -> line2.vA_ddot" in d.connections
+    assert "tower1.v_ddot_ahead -> line1.vB_ddot" in d.connections
+    assert "tower0.u -> tower1.u1_far" in d.connections and "tower2.t_out -> tower1.t2_far" in d.connections
+    assert "tower1.v_ddot_ahead -> line2.vA_ddot" in d.connections
     assert sum(c.startswith("wind.U ->") for c in d.connections) == 3
 
 
@@ -249,8 +257,8 @@ def test_libcosim_runs_the_described_system(packages, fmus):
     loop with libcosim's start-up and (b) the project's master (algorithm="jacobi",
     refresh_feedthrough=False: libcosim's classical scheme), both to RTOL_LIBCOSIM.
 
-    0.002 s keeps the test short; classical Jacobi needs 0.001 s for an accurate result of
-    this system (galloping_cosim.ssp's docstring): this compares masters on one system.
+    0.002 s keeps the test short (classical Jacobi is accurate for this system at 0.005 s,
+    docs/coupling.md): this compares masters on one system.
     """
     from galloping_cosim.master import CoSimulation
 
@@ -263,7 +271,7 @@ def test_libcosim_runs_the_described_system(packages, fmus):
     np.testing.assert_allclose(lib["time"], ref["time"], rtol=0, atol=1e-9)
     for name in RECORD:
         assert _relative_error(lib[name], ref[name]) <= RTOL_LIBCOSIM, name
-    with CoSimulation(**d.coupling_arguments(fmus, ensure=False)) as system:
+    with CoSimulation(**d.coupling_arguments(fmus, ensure=False, supports="held")) as system:
         result = system.run(10.0, 0.002, record=RECORD, algorithm="jacobi",
                             refresh_feedthrough=False, progress=False)
     master = result.data[1:]  # the master also records t = 0

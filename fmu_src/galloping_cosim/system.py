@@ -55,6 +55,9 @@ COUPLING = {"algorithm": "gauss-seidel", "extrapolation": "linear", "refresh_fee
 TOWER_TO_LINE = (("u_ahead", "u{end}"), ("v_ahead", "v{end}"), ("w_ahead", "w{end}"),
                  ("v_dot", "v{end}_dot"), ("w_dot", "w{end}_dot"),
                  ("v_ddot_ahead", "v{end}_ddot"), ("w_ddot_ahead", "w{end}_ddot"))
+#: Tower outputs for the lines' support displacements in a master that extrapolates them
+#: itself (SystemDescription.extrapolated_connections): held output -> plain output.
+EXTRAPOLATED_SUPPORTS = {"u_ahead": "u", "v_ahead": "v", "w_ahead": "w"}
 #: What a tower needs to predict the force of a span it carries (docs/MODEL.md s.10.1),
 #: per side: (source, output, tower input) with source "line" (the span), or "far" (the
 #: tower at the span's other end); {s} is the tower's side, {end}/{far} the span's ends.
@@ -129,12 +132,38 @@ class SystemDescription:
                 raise FileNotFoundError(f"FMUs not built: {', '.join(missing)}")
         return {inst: built[m] for inst, m in self.components.items()}
 
-    def coupling_arguments(self, fmu_dir: Path | str | None = None, ensure: bool = True) -> dict:
+    def coupling_arguments(self, fmu_dir: Path | str | None = None, ensure: bool = True,
+                           supports: str = "extrapolated") -> dict:
         """The keyword arguments of the project's coupling master:
-        ``CoSimulation(**description.coupling_arguments(fmu_dir))``."""
+        ``CoSimulation(**description.coupling_arguments(fmu_dir))``.
+
+        ``supports``: "extrapolated" (default) for the master with :data:`COUPLING`, which
+        extrapolates continuous outputs itself: the lines' support displacements come from
+        the towers' ``u, v, w`` (:meth:`extrapolated_connections`); "held": the
+        description's own connections, as in the SSP packages (the towers' ``*_ahead``
+        displacements, for a master that holds its inputs: ``algorithm="jacobi"`` without
+        extrapolation reproduces libcosim). Measured in docs/coupling.md."""
+        if supports not in ("extrapolated", "held"):
+            raise ValueError(f"supports = {supports!r}: 'extrapolated' or 'held'")
+        connections = (self.extrapolated_connections() if supports == "extrapolated"
+                       else list(self.connections))
         return {"fmus": {k: str(v) for k, v in self.fmu_paths(fmu_dir, ensure).items()},
-                "connections": list(self.connections),
+                "connections": connections,
                 "start_values": {k: dict(v) for k, v in self.parameters.items()}}
+
+    def extrapolated_connections(self) -> list[str]:
+        """The connections with each line support displacement taken from the tower's
+        ``u, v, w`` instead of ``u_ahead, v_ahead, w_ahead`` (:data:`EXTRAPOLATED_SUPPORTS`):
+        for a master that extrapolates them over the step itself; a master with consistent
+        communication points then also reads the line's outputs at the towers' positions
+        there (docs/coupling.md)."""
+        out = []
+        for text, (s, sv, d, dv) in zip(self.connections, self.connection_pairs()):
+            plain = EXTRAPOLATED_SUPPORTS.get(sv)
+            if plain is not None and self.components.get(d) == "GallopingLine":
+                text = f"{s}.{plain} -> {d}.{dv}"
+            out.append(text)
+        return out
 
     def validate(self) -> "SystemDescription":
         """Check names against the FMUs' variable tables and that every connected input
@@ -222,7 +251,7 @@ def _support_forces(p) -> tuple[tuple[float, ...], tuple[float, ...]]:
 
 def system_description(spans: int | None = None, wind_parameters=None, line_parameters=None,
                        tower_parameters=None, line_start=None, stop_time: float = 600.0,
-                       step: float = 0.01) -> SystemDescription:
+                       step: float = 0.005) -> SystemDescription:
     """The system of one span between two towers (``spans=None``: instances ``wind``,
     ``line``, ``towerA``, ``towerB``; name ``LineWithTowers``) or of a line section of N
     spans (instances ``wind``, ``line1``..``lineN``, ``tower0``..``towerN``; name
@@ -236,8 +265,9 @@ def system_description(spans: int | None = None, wind_parameters=None, line_para
     or a mapping of its fields, for every tower; its static forces are replaced by those of
     the spans each tower carries. ``line_start``: initial modal coordinates of every span
     (see :func:`line_values`; 0.0 for a line at rest). ``stop_time``/``step`` [s]: the
-    default experiment written to the SSP (0.01 s: measured with libcosim in
-    docs/coupling.md). The towers predict the spans' forces through the connections of
+    default experiment written to the SSP (0.005 s: libcosim's fixed-step Jacobi within
+    1.4 % of its 0.001 s run over 600 s at 8 m/s, docs/coupling.md; 0.01 s is stable and
+    within 4.3 %). The towers predict the spans' forces through the connections of
     :data:`PREDICTION` (docs/MODEL.md s.10.1); their ``line_stiffness_*`` (the older
     predictor from their own position) is 0.
     """
@@ -320,5 +350,5 @@ def system_description(spans: int | None = None, wind_parameters=None, line_para
                              stop_time=float(stop_time), step=float(step)).validate()
 
 
-__all__ = ["AXES", "COUPLING", "PREDICTION", "TOWER_TO_LINE", "SystemDescription", "line_values",
+__all__ = ["AXES", "COUPLING", "EXTRAPOLATED_SUPPORTS", "PREDICTION", "TOWER_TO_LINE", "SystemDescription", "line_values",
            "system_description"]

@@ -156,7 +156,7 @@ def _system_text(d: SystemDescription) -> str:
 
 def write_ssp(out_dir: Path | str | None = None, spans: int | None = None, wind_parameters=None,
               line_parameters=None, tower_parameters=None, stop_time: float = 600.0,
-              step: float = 0.001, *, line_start=None, fmu_dir: Path | str | None = None,
+              step: float = 0.005, *, line_start=None, fmu_dir: Path | str | None = None,
               ensure: bool = True, description: SystemDescription | None = None) -> Path:
     """Write the SSP package of :func:`system_description` (same arguments) and return its
     path: ``out_dir/LineWithTowers.ssp`` (spans None) or ``out_dir/LineSection_{N}spans.ssp``;
