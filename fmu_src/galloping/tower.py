@@ -31,6 +31,11 @@ for constant forcing, ``x(t+h) = Phi(h) x(t) + Gamma(h) dF`` with ``x = (u_d, u_
 independent of how an interval of constant forcing is cut into steps, up to rounding, and
 the update is unconditionally stable for any step length. Only underdamped modes
 (0 <= xi < 1) are accepted; the closed form is that of the underdamped oscillator.
+
+In a co-simulation the tower can predict the line's forces within a step from reported
+states (:mod:`galloping.tower_prediction`, docs/MODEL.md s.10.1): :meth:`TowerModel.
+advance_loaded` is the same exact step with the own-displacement part of that prediction
+in the stiffness.
 """
 from __future__ import annotations
 
@@ -117,13 +122,13 @@ class TowerParameters:
         of the span after the tower) [N]
     line_stiffness_x, line_stiffness_y, line_stiffness_z : stiffness K_d of the attached
         line ends against the tower's own displacement, ``-dF_d/du_d`` summed over the
-        attached ends [N/m] (default 0: the forces are held over a step). A co-simulation
-        coupling aid (docs/MODEL.md s.10.1): within a step the tower predicts its load as
-        ``F(t) = F_n - K (u(t) - u_n)`` instead of holding ``F_n``. A converged result does
-        not depend on it, and it is exact when the force depends on the tower's own
-        displacement alone; it removes the negative damping ``K h / 2`` that a held
-        (lagged) line force adds, which exceeds the 2 % tower damping for the default
-        span (K_x = EA/L_e = 1.6e5 N/m per span) at coupling steps above ~7 ms.
+        attached ends [N/m] (default 0: the forces are held over a step). The older
+        co-simulation coupling aid (docs/MODEL.md s.10.1): within a step the tower
+        predicts its load as ``F(t) = F_n - K (u(t) - u_n)`` instead of holding ``F_n``;
+        right only when the force was computed at the tower's position at the start of
+        the step (a master with consistent communication points), and for prescribed
+        forces it adds a damping ``K h/2``. The prediction from reported states
+        (:mod:`galloping.tower_prediction`, through the FMU's inputs) supersedes it.
         :func:`support_stiffness` gives a span's values.
 
     Defaults: a steel lattice suspension (tangent) tower of a 110-220 kV line, with the

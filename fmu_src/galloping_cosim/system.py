@@ -17,9 +17,9 @@ The system (docs/MODEL.md s.10): one ``WindGust`` source feeds every span's ``U`
 (``GallopingLine``) hangs between tower k-1 (its end A, at x = 0) and tower k (its end B,
 x = l). Line outputs ``FA_x, FA_y, FA_z`` [N] go to the inputs ``F2_*`` of the tower at A
 (side 2 of a tower is the A end of the span after it), ``FB_*`` to ``F1_*`` of the tower at
-B; the tower outputs ``u, v, w`` [m], ``v_dot, w_dot`` [m/s], ``v_ddot, w_ddot`` [m/s2] go
-to the line inputs ``uA, vA, wA, vA_dot, wA_dot, vA_ddot, wA_ddot`` (tower at A) or
-``uB ...`` (tower at B). The towers' static forces ``F1_*_static`` / ``F2_*_static`` [N]
+B; the tower outputs ``u_ahead, v_ahead, w_ahead`` [m], ``v_dot, w_dot`` [m/s],
+``v_ddot_ahead, w_ddot_ahead`` [m/s2] (:data:`TOWER_TO_LINE`) go to the line inputs
+``uA, vA, wA, vA_dot, wA_dot, vA_ddot, wA_ddot`` (tower at A) or ``uB ...`` (tower at B). The towers' static forces ``F1_*_static`` / ``F2_*_static`` [N]
 are the line's static support forces (:func:`galloping.static.static_support_forces`), so
 that the system at zero wind and zero initial amplitudes stays at rest. The unused side of
 an end tower has static force 0 and its inputs are set to 0 in its parameter set (the
@@ -29,9 +29,12 @@ that has no line there).
 Each tower predicts the forces of the spans it carries within a step from what the
 connections of :data:`PREDICTION` bring it (the span's axial stiffness, the support
 displacements and the time its forces were computed at, the far tower's displacement,
-velocity and time; docs/MODEL.md s.10.1), and the line's support inputs take the towers'
-displacements half a step ahead: a classical fixed-step Jacobi master (libcosim) then runs
-the system at 0.01 s (docs/coupling.md).
+velocity and time; docs/MODEL.md s.10.1), and the line's support inputs take what the
+towers give for its next step (displacements half a step ahead, mean accelerations): a
+classical fixed-step Jacobi master (libcosim) then runs the system at 0.01 s (measured in
+docs/coupling.md). The project's master with :data:`COUPLING` extrapolates the support
+displacements itself: ``SystemDescription.coupling_arguments`` gives it the towers' plain
+``u, v, w`` (``supports="held"``: the description's connections, as the SSP packages).
 
 This module was split out of ``galloping_cosim.ssp``, which still re-exports its names
 (``from galloping_cosim.ssp import COUPLING, system_description`` keeps working).
@@ -43,10 +46,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Mapping, Sequence
 
-#: How the project's master co-simulates these systems (``CoSimulation.run(..., **COUPLING)``):
-#: Gauss-Seidel in the description's order (wind, lines, towers), inputs extrapolated
-#: linearly, communication points made consistent for the feedthrough outputs (support
-#: forces, tower accelerations). Stable and within 2 % of a converged run at 0.01 s.
+#: How the project's master co-simulates these systems (``CoSimulation.run(..., **COUPLING)``,
+#: with ``coupling_arguments()``'s default connections): Gauss-Seidel in the description's
+#: order (wind, lines, towers), continuous inputs extrapolated linearly (the towers'
+#: ``*_ahead`` outputs are discrete: held), communication points made consistent for the
+#: feedthrough outputs (support forces, tower accelerations). At 0.01 s within 1 % of its
+#: 0.001 s run over 20 s (docs/coupling.md).
 COUPLING = {"algorithm": "gauss-seidel", "extrapolation": "linear", "refresh_feedthrough": True}
 
 #: Tower outputs -> line inputs at the end they support (suffix "" for displacements): what

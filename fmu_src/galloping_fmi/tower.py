@@ -27,9 +27,11 @@ _SIDES = (("1", "line end on side 1 (the B end of the span before the tower)"),
 
 
 def tower_variables(physics, config: dict) -> list[Variable]:
-    """Inputs F1_x..F2_z [N], outputs u, v, w and their rates and accelerations, then the
-    parameters of ``galloping.tower.TowerParameters``, with the defaults of a tower between
-    two default spans (``TowerParameters.for_spans()``: their static forces and stiffness)."""
+    """Inputs F1_x..F2_z [N] and those of the prediction of the line's forces
+    (``galloping.tower_prediction.INPUT_NAMES``), outputs u, v, w and their rates and
+    accelerations and the prediction's (u_ahead .. t_out), then the parameters of
+    ``galloping.tower.TowerParameters``, with the static forces of a tower between two
+    default spans and line_stiffness 0 (the plain oscillator)."""
     # a tower between two default spans, its forces held (line_stiffness 0: the plain
     # oscillator; the coupled systems predict the line's force through connections)
     p = T.TowerParameters.for_spans(line_stiffness_x=0.0, line_stiffness_y=0.0,
@@ -231,19 +233,28 @@ SPEC = FmuSpec(
     documentation=(("Equations", "For each direction d in (x, y, z):\n"
                     "  mass_d u_d'' + 2 xi_d mass_d (2 pi f_d) u_d' + mass_d (2 pi f_d)^2 u_d\n"
                     "      = (F1_d + F2_d) - (F1_d_static + F2_d_static)\n"
-                    "Within a step the load is predicted as F_n - line_stiffness_d (u_d(t) - u_d,n) "
-                    "(0: held). Set line_stiffness_x to EA/L_e per attached span (the line's "
-                    "longitudinal stiffness): a held line force adds a negative damping "
-                    "line_stiffness h / 2 that exceeds the tower's damping at steps above ~7 ms "
-                    "for the default span; converged results do not depend on it.\n"
+                    "Prediction of the line's forces within a step (docs/MODEL.md s.10.1), from "
+                    "the inputs K1_x..t2_far (default 0: the forces are held, the plain "
+                    "oscillator): F_s,x(t) = R_s + Rdot_s (t - t_s_forces) - K_s [u(t) - u_s_far "
+                    "- u_s_far_dot (t - t_s_far)], R_s = F_s + K_s (u_s_reported - "
+                    "u_s_far_reported); y, z: R_s = F_s; Rdot_s from the last two samples. "
+                    "Outputs for the line's held inputs: u_ahead = u + u_dot h/2, v_ddot_ahead, "
+                    "w_ddot_ahead = mean accelerations over a next step as long as the last; "
+                    "t_out = the time of the outputs. The older predictor line_stiffness_d "
+                    "(default 0) takes the load as F_n - line_stiffness_d (u_d(t) - u_d,n).\n"
                     "(u, v, w) = (u_x, u_y, u_z). Forces are held constant over a communication "
                     "step and the step is the exact solution of the linear equation for that "
                     "constant force (no internal step). A tower at the end of a line section "
                     "leaves the unused side's inputs at their static values.\n"
                     "Connections for a span between towers A and B:\n"
-                    "  line.FA_x -> towerA.F2_x (y, z likewise), towerA.u -> line.uA,\n"
-                    "  towerA.v -> line.vA, towerA.v_dot -> line.vA_dot, towerA.v_ddot -> line.vA_ddot\n"
-                    "  (w likewise), and line.FB_* -> towerB.F1_*, towerB.* -> line.*B.\n"
+                    "  line.FA_x -> towerA.F2_x (y, z likewise), towerA.u_ahead -> line.uA,\n"
+                    "  towerA.v_ahead -> line.vA, towerA.v_dot -> line.vA_dot, "
+                    "towerA.v_ddot_ahead -> line.vA_ddot\n"
+                    "  (w likewise), and line.FB_* -> towerB.F1_*, towerB.* -> line.*B;\n"
+                    "  line.K_x -> towerA.K2_x, line.uA_reported -> towerA.u2_reported, "
+                    "line.uB_reported -> towerA.u2_far_reported, line.t_out -> towerA.t2_forces, "
+                    "towerB.u -> towerA.u2_far, towerB.u_dot -> towerA.u2_far_dot, "
+                    "towerB.t_out -> towerA.t2_far (side 1 of towerB likewise).\n"
                     "The static values default to the forces of a default GallopingLine at rest; "
                     "set them to your line's static FA_*/FB_* (galloping.static.static_support_forces) "
                     "so that the system at zero wind stays at rest."),),

@@ -22,18 +22,18 @@ is a comparison on one system. The package is split by concern:
 Running the packages (measured, tests/test_ssp.py):
 
 * libcosim (:func:`run_ssp_libcosim`) runs them, and the project's master with
-  ``algorithm="jacobi"`` (libcosim's fixed-step algorithm) reproduces it to round-off.
-  Classical Jacobi (each FMU steps on the outputs of the previous communication point,
-  read right after the step) feeds the towers a line force computed with the tower
-  displacement of one step earlier still. The longitudinal loop (tower x-mode, the line's
-  axial stiffness EA/L_e = 1.6e5 N/m per span, no longitudinal inertia in the line) is
-  then unstable at 0.01 s even with the towers' line-stiffness predictor
-  (``line_stiffness_*``, set here from the spans each tower carries): at U = 5 m/s the
-  line refuses its step near t = 10 s. Measured at U = 8 m/s over 60 s against a
-  converged run (Gauss-Seidel, linear extrapolation, consistent communication points,
-  0.001 s): classical Jacobi at 0.002 s is off by 130 % in tau and 78 % in towerA.u, at
-  0.001 s by 11 % and 6 %. The packages' default experiment therefore uses **0.001 s**;
-  the project's master (:data:`COUPLING`) is within 2 % at 0.01 s and 0.5 % at 0.005 s.
+  ``algorithm="jacobi"`` on the same connections (``coupling_arguments(supports="held")``)
+  reproduces it to round-off. Classical Jacobi (each FMU steps on the outputs of the
+  previous communication point, read right after the step) feeds the towers a line force
+  computed from support displacements of one step earlier still; the towers remove that
+  lag themselves from what the connections bring them (the line's reported displacements,
+  time and axial stiffness, the far tower's displacement, velocity and time; docs/MODEL.md
+  s.10.1), and give the line what it should hold over its next step (``*_ahead``).
+  Measured at U = 8 m/s, turbulence 0.1, over 600 s against libcosim's own 0.001 s run
+  (benchmarks/jacobi_coupling.py, docs/coupling.md): at 0.01 s within 4.3 % of each
+  signal's range (tau 2.7 %, q_v1 1.2 %), at 0.005 s within 1.4 %. The packages' default
+  experiment uses **0.005 s**. (Before this prediction Jacobi diverged at 0.01 s and
+  0.005 s, and the packages used 0.001 s.)
 * fmpy's ``simulate_ssp`` (:func:`run_ssp_fmpy`): see :data:`FMPY_DIFFERENCES`.
 """
 from __future__ import annotations
