@@ -338,6 +338,8 @@ class TowerModel:
         self._buf = np.zeros(12)          # [state, forces - static_forces]
         self._s, self._dF = self._buf[:6], self._buf[6:]
         self._cache: dict[float, np.ndarray] = {}
+        self._rows: dict[tuple, tuple] = {}
+        self._k, self._c, self._m = self.k.tolist(), self.c.tolist(), self.mass.tolist()
         self._dt = None
         self._dot = None
 
@@ -409,23 +411,45 @@ class TowerModel:
         except (TypeError, ValueError):   # state is not a contiguous float64 ndarray
             state[:] = self._dot(self._buf)
 
+    def _coefficients(self, dt: float, added_stiffness_x: float) -> tuple:
+        """Per direction, the entries of :meth:`step_matrix` that act on (u_d, u_d', load_d)
+        as Python floats: ((u row), (u' row)) (cached with the matrix; a tower step in plain
+        float arithmetic costs less than numpy's calls on 3-vectors)."""
+        key = (dt, added_stiffness_x)
+        rows = self._rows.get(key)
+        if rows is None:
+            M = self.step_matrix(dt, added_stiffness_x)
+            rows = tuple(((float(M[d, d]), float(M[d, 3 + d]), float(M[d, 6 + d])),
+                          (float(M[3 + d, d]), float(M[3 + d, 3 + d]), float(M[3 + d, 6 + d])))
+                         for d in range(3))
+            if len(self._rows) >= self.CACHE_SIZE:
+                self._rows.clear()
+            self._rows[key] = rows
+        return rows
+
+    def next_state(self, state, load, added_stiffness_x: float, dt: float) -> list:
+        """The state (6,) as a list after dt [s] under ``load - added_stiffness_x u(t) e_x``
+        (see :meth:`advance_loaded`); ``state`` and ``load`` sequences of floats."""
+        out = [0.0] * 6
+        for d, ((a, b, g), (c, e, q)) in enumerate(self._coefficients(dt, added_stiffness_x)):
+            u, v, L = state[d], state[3 + d], load[d]
+            out[d] = a * u + b * v + g * L
+            out[3 + d] = c * u + e * v + q * L
+        return out
+
     def advance_loaded(self, state: np.ndarray, load, added_stiffness_x: float, dt: float) -> None:
         """Advance ``state`` in place by dt [s] under ``load - added_stiffness_x u(t) e_x``:
         ``load`` (3,) [N] is the load less the static forces, constant over the step, and
         the own-displacement term is integrated exactly (the prediction from reported
         states, galloping.tower_prediction). ``line_stiffness_*`` applies as in
         :meth:`advance`."""
-        M = self.step_matrix(dt, added_stiffness_x)
-        self._s[...] = state
-        self._dF[:3] = load
-        self._dF[3:] = 0.0
-        state[:] = M.dot(self._buf)
+        state[:] = self.next_state(state.tolist(), load, added_stiffness_x, dt)
 
-    def accelerations(self, state: np.ndarray, load) -> np.ndarray:
+    def accelerations(self, state, load) -> list:
         """Accelerations (3,) [m/s^2] ``(load - c u' - k u)/mass`` for a load (3,) [N]
-        less the static forces."""
-        s = np.asarray(state, dtype=float)
-        return (np.asarray(load, dtype=float) - self.c * s[3:6] - self.k * s[:3]) / self.mass
+        less the static forces (floats)."""
+        return [(load[d] - self._c[d] * state[3 + d] - self._k[d] * state[d]) / self._m[d]
+                for d in range(3)]
 
     def step(self, state: np.ndarray, forces, dt: float) -> np.ndarray:
         """Pure version of :meth:`advance`: the new state."""

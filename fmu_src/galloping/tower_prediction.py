@@ -92,16 +92,16 @@ def _ranges() -> dict:
 
 #: Allowed ranges of the prediction inputs (the FMU refuses a step outside them, by name).
 INPUT_RANGES = _ranges()
-_BOUNDS = np.array([[INPUT_RANGES[n].minimum, INPUT_RANGES[n].maximum] for n in INPUT_NAMES])
+_BOUNDS = tuple((INPUT_RANGES[n].minimum, INPUT_RANGES[n].maximum) for n in INPUT_NAMES)
 
 
 def input_violation(values) -> str | None:
     """None, or a message naming the first prediction input (ordered as INPUT_NAMES) that
     is not finite or out of its range, with the range."""
-    v = np.asarray(values, dtype=float)
-    if np.all((v >= _BOUNDS[:, 0]) & (v <= _BOUNDS[:, 1])):   # NaN fails both
+    v = values.tolist() if isinstance(values, np.ndarray) else [float(x) for x in values]
+    if all(lo <= x <= hi for x, (lo, hi) in zip(v, _BOUNDS)):   # NaN fails both
         return None
-    for name, value in zip(INPUT_NAMES, v.tolist()):
+    for name, value in zip(INPUT_NAMES, v):
         allowed = INPUT_RANGES[name]
         if not math.isfinite(value):
             return f"input {name} = {value!r}: must be finite ({allowed.meaning})"
@@ -210,28 +210,33 @@ class LinePrediction:
             if K != 0.0:
                 R[3 * side] += K * (r[o + 4] + r[o + 5] * (t - r[o + 6]))
                 K_total += K
-        return np.array([R[0] + R[3], R[1] + R[4], R[2] + R[5]]), K_total
+        return [R[0] + R[3], R[1] + R[4], R[2] + R[5]], K_total
 
-    def ahead(self, state) -> np.ndarray:
-        """Displacements half a step ahead, ``u + u_dot h/2`` (3,) [m], h the last step."""
-        s = np.asarray(state, dtype=float)
-        return s[:3] + s[3:6] * (0.5 * self._h[_H])
+    def held_load(self) -> list:
+        """The load of the held forces, ``F1 + F2 - static`` per direction (3,) [N]."""
+        f, s = self._forces, self.static_forces
+        return [(f[d] - s[d]) + (f[3 + d] - s[3 + d]) for d in range(3)]
 
-    def mean_accelerations(self, model, state, t: float) -> np.ndarray | None:
+    def ahead(self, state) -> list:
+        """Displacements half a step ahead, ``u + u_dot h/2`` (3,) [m], h the last step;
+        ``state`` a sequence of 6 floats."""
+        half = 0.5 * self._h[_H]
+        return [state[d] + state[3 + d] * half for d in range(3)]
+
+    def mean_accelerations(self, model, state, t: float) -> list | None:
         """Mean accelerations (3,) [m/s^2] over a next step of the last step's length from
         time t [s]: ``(u_dot(t + h) - u_dot(t))/h`` of ``model``'s (galloping.tower.
-        TowerModel) exact step under the load predicted for ``t + h/2``; None before the
-        first step."""
+        TowerModel) exact step under the load predicted for ``t + h/2`` (``state``: a
+        sequence of 6 floats); None before the first step."""
         h = self._h[_H]
         if h <= 0.0:
             return None
-        nxt = np.array(state, dtype=float)
         if self.active():
             dF, K = self.load(t + 0.5 * h)
-            model.advance_loaded(nxt, dF, K, h)
         else:
-            model.advance(nxt, self._forces, h)
-        return (nxt[3:6] - state[3:6]) / h
+            dF, K = self.held_load(), 0.0
+        nxt = model.next_state(state, dF, K, h)
+        return [(nxt[3 + d] - state[3 + d]) / h for d in range(3)]
 
 
 __all__ = ["HISTORY_SIZE", "INPUT_NAMES", "INPUT_RANGES", "LinePrediction", "OUTPUT_NAMES",

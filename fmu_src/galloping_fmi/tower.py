@@ -166,17 +166,17 @@ class TowerAdapter(CoreSlave):
             out[14] = t
             return
         predict.set_inputs(forces, self.inputs[6:])
+        s = self.state.tolist()
         if predict.active():
             load, K = predict.load(t)
-            load[0] -= K * self.state[0]
-            out[:6] = self.state
-            out[6:9] = self.model.accelerations(self.state, load)
+            load[0] -= K * s[0]
+            acc = self.model.accelerations(s, load)
+            out[:9] = s + acc
         else:
             out[:9] = self.model.outputs(self.state, forces)
-        out[9:12] = predict.ahead(self.state)
-        mean = predict.mean_accelerations(self.model, self.state, t)
-        out[12:14] = out[7:9] if mean is None else mean[1:]
-        out[14] = t
+            acc = out[6:9].tolist()
+        mean = predict.mean_accelerations(self.model, s, t)
+        out[9:15] = predict.ahead(s) + (acc[1:] if mean is None else mean[1:]) + [t]
 
     def _input_violation(self) -> str | None:
         """None, or the first input that is not finite or beyond its range."""
