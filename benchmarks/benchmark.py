@@ -52,6 +52,29 @@ ROOT = Path(__file__).resolve().parent.parent
 U = 5.0
 ACCURACY_GOAL = 1e-5
 
+#: The speed and memory goals, one table that both the printout and the verdict read:
+#: key -> (comparison, bound, how the bound reads in the printout).
+GOALS = {
+    "real_time_0.05": (">=", 1000.0, ">= 1000x real time (<= 0.6 s)"),
+    "faster_than_numpy": (">=", 8.0, ">= 8x faster"),
+    "real_time_0.01": (">=", 500.0, ">= 500x real time (<= 1.2 s)"),
+    "master_over_package": ("<=", 1.5, "<= 1.5"),
+    "dostep_cost_us": ("<=", 5.0, "<= 5 us"),
+    "cold_instantiate_s": ("<=", 5.0, "<= 5 s"),
+    "warm_instantiate_s": ("<=", 0.5, "<= 0.5 s"),
+    "recompiled": ("==", False, "no"),
+    "sweep_ratio": ("<=", 0.6, "<= 0.6"),
+    "sweep_wall_s": ("<=", 30.0, "<= 30 s"),
+    "cost_growth": ("<=", 1.0, "<= 1 (no faster than N x n_quad)"),
+}
+_COMPARE = {">=": lambda x, b: x >= b, "<=": lambda x, b: x <= b, "==": lambda x, b: x == b}
+
+
+def meets(key: str, measured) -> bool:
+    """Whether ``measured`` meets GOALS[key]."""
+    op, bound, _ = GOALS[key]
+    return _COMPARE[op](measured, bound)
+
 
 def start_coordinates(n_modes: int) -> dict:
     """The FMU's default initial conditions: 0.01 m on q_v1, q_v2, q_w1, q_w2."""
@@ -88,7 +111,14 @@ class Report:
         self.figures: list[tuple] = []
         self.accuracy: list[tuple] = []
 
-    def figure(self, goal: str, label: str, value: str, target: str = "", ok: bool | None = None):
+    def figure(self, goal: str, label: str, value: str, key: str | None = None, measured=None,
+               target: str = ""):
+        """One figure of section ``goal``; with ``key`` it is graded: ``measured`` against
+        GOALS[key] (``target``, if given, replaces the bound's text, e.g. 'graded later')."""
+        ok = None
+        if key is not None:
+            target = target or GOALS[key][2]
+            ok = meets(key, measured) if measured is not None else None
         self.figures.append((goal, label, value, target, ok))
         mark = "" if ok is None else ("PASS" if ok else "MISS")
         print(f"  [{goal}] {label}: {value}" + (f"   goal {target}: {mark}" if target else ""),
@@ -227,13 +257,13 @@ def section_real_time(rep: Report, fmu: Path, tmp: Path, T: float, reps: int, ti
     scale = 600.0 / T
     rep.figure("1", "600 s at 0.05 s through simulate_fmu",
                f"{times[0.05] * scale:.3f} s = {rtf05:.0f}x real time (CPU "
-               f"{times[0.05].cpu * scale:.3f} s)", ">= 1000x (<= 0.6 s)", rtf05 >= 1000.0)
+               f"{times[0.05].cpu * scale:.3f} s)", "real_time_0.05", rtf05)
     rep.figure("1", "numpy + solve_ivp(DOP853, rtol=1e-8), same equations",
                f"{t_np * scale:.2f} s; FMU at 0.05 s is {t_np / times[0.05]:.1f}x faster",
-               ">= 8x faster", t_np / times[0.05] >= 8.0)
+               "faster_than_numpy", t_np / times[0.05])
     rep.figure("1", "600 s at 0.01 s through simulate_fmu",
                f"{times[0.01] * scale:.3f} s = {rtf01:.0f}x real time (CPU "
-               f"{times[0.01].cpu * scale:.3f} s)", ">= 500x (<= 1.2 s)", rtf01 >= 500.0)
+               f"{times[0.01].cpu * scale:.3f} s)", "real_time_0.01", rtf01)
     t_modal, _ = best_of(reps, lambda: simulate_fmu(str(fmu), stop_time=T, output_interval=0.01,
                                                     start_values={"U": U}, output=names))
     rep.figure("1", "600 s at 0.01 s recording only the 6 modal outputs (information)",
@@ -317,11 +347,11 @@ def section_overhead(rep: Report, fmu: Path, T: float, reps: int, tight):
     ratio = t_master.cpu / t_package.cpu
     rep.figure("2", "master loop (doStep + getReal of 6 modal outputs) / package's own run",
                f"CPU {t_master.cpu:.3f} s / {t_package.cpu:.3f} s = {ratio:.2f} (wall "
-               f"{t_master / t_package:.2f})", "<= 1.5", ratio <= 1.5)
+               f"{t_master / t_package:.2f})", "master_over_package", ratio)
     per_step = (t_dostep.cpu - t_physics.cpu) / n * 1e6
     rep.figure("2", "cost per doStep on top of the physics (one compiled call: CPU "
                f"{t_physics.cpu:.3f} s)", f"{per_step:.1f} us (wall {(t_dostep - t_physics) / n * 1e6:.1f} us)",
-               "<= 5 us", per_step <= 5.0)
+               "dostep_cost_us", per_step)
     rep.figure("2", "cost per doStep + getReal(6) on top of the physics",
                f"{(t_master.cpu - t_physics.cpu) / n * 1e6:.1f} us (wall "
                f"{(t_master - t_physics) / n * 1e6:.1f} us)")
@@ -346,10 +376,10 @@ def section_startup(rep: Report, fmu: Path, tmp: Path):
     after_warm = count()
     rep.figure("3", "cold (empty kernel cache, compile included): instantiate",
                f"{cold['instantiate']:.2f} s (first doStep {cold['first_step'] * 1e3:.2f} ms)",
-               "<= 5 s", cold["instantiate"] + cold["first_step"] <= 5.0)
+               "cold_instantiate_s", cold["instantiate"] + cold["first_step"])
     rep.figure("3", "warm (second process, new extraction folder): instantiate",
                f"{warm['instantiate']:.2f} s (first doStep {warm['first_step'] * 1e3:.2f} ms)",
-               "<= 0.5 s", warm["instantiate"] + warm["first_step"] <= 0.5)
+               "warm_instantiate_s", warm["instantiate"] + warm["first_step"])
     floor_src = tmp / "numba_floor" / "numba_floor.py"      # numba caches beside it
     floor_src.parent.mkdir()
     shutil.copyfile(CHILDREN / "numba_floor_function.py", floor_src)
@@ -359,7 +389,7 @@ def section_startup(rep: Report, fmu: Path, tmp: Path):
                f"{numba_floor:.2f} s (the floor under the warm figure)")
     rep.figure("3", "recompiled in the warm process",
                "no" if after_warm == after_cold and cold["folder"] != warm["folder"] else "YES",
-               "no", after_warm == after_cold)
+               "recompiled", after_warm != after_cold)
 
 
 def section_sweep(rep: Report, fmu: Path, tmp: Path, speeds, T: float, reps: int):
@@ -379,10 +409,10 @@ def section_sweep(rep: Report, fmu: Path, tmp: Path, speeds, T: float, reps: int
     rep.figure("4", f"sweep wall / ({n} x one run of {one:.3f} s)",
                f"{res['wall']:.2f} s / {n * one:.2f} s = {ratio:.2f} (ideal on {cores} cores: "
                f"{1 / cores:.2f}); worker CPU / ({n} x one) = {res['children_cpu'] / (n * one):.2f}",
-               "<= 0.6" if full else "(graded in the full run)", (ratio <= 0.6) if full else None)
+               "sweep_ratio", ratio if full else None, "" if full else "(graded in the full run)")
     if full:
-        rep.figure("4", "sweep absolute wall time", f"{res['wall']:.1f} s", "<= 30 s",
-                   res["wall"] <= 30.0)
+        rep.figure("4", "sweep absolute wall time", f"{res['wall']:.1f} s", "sweep_wall_s",
+                   res["wall"])
     rep.figure("6", "peak RSS of the sweep",
                f"parent {res['self_maxrss_kib'] / 1024:.0f} MiB + each worker <= "
                f"{res['children_maxrss_kib'] / 1024:.0f} MiB")
@@ -454,8 +484,7 @@ def section_scaling(rep: Report, tmp: Path, T: float, reps: int):
     worst = max(g for key, g in growth.items() if key != (1, 8))
     rep.figure("5", "cost per simulated second, N=1..8 x n_quad=8..32",
                f"{base * 1e3:.2f} .. {max(cost.values()) * 1e3:.2f} ms/s; largest growth / "
-               f"(N x n_quad growth) = {worst:.2f}", "<= 1 (no faster than N x n_quad)",
-               worst <= 1.0)
+               f"(N x n_quad growth) = {worst:.2f}", "cost_growth", worst)
     return cost, fmu_cost
 
 
