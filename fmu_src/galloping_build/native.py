@@ -182,8 +182,9 @@ def generated_headers(twin: FmuEntry, variables, modes: int, guid: str, aot,
 
 def base_model_description(spec, variables, identifier: str, guid: str) -> bytes:
     """modelDescription.xml before the build's completion (units, ranges,
-    InitialUnknowns: :func:`galloping_build.model_description.complete_model_description`),
-    in the form pythonfmu writes it for the pythonfmu twin."""
+    InitialUnknowns, the outputs' dependencies:
+    :func:`galloping_build.model_description.complete_model_description`), in the form
+    pythonfmu writes it for the pythonfmu twin (``Outputs`` with bare ``Unknown index``)."""
     import llvmlite
     import numba
 

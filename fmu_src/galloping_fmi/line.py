@@ -47,26 +47,45 @@ def line_variables(physics, config: dict, start_amplitude: float = 0.01) -> list
                              f"Optional {word} of support {end} along {axis} (0: quasi-static "
                              f"support motion without this term)", 0.0))
     # -- outputs (kernel order: galloping.model.output_names) ------------------------------
+    # depends_on: the inputs each output depends on at a communication point (docs/MODEL.md
+    # s.7; galloping/kernel/equations.py outputs_in): the modal coordinates are state; the
+    # span displacements carry the quasi-static support field v_s, w_s (s.7.2); tau and the
+    # longitudinal forces H + tau the support displacements (s.7.1); the transverse
+    # reactions the accelerations of rhs(s, u), thus U, the displacements and rates, and
+    # the support accelerations of their own direction only (s.7.3: m (q_v'' + e_r cos0
+    # q_th'') is the in-plane modal equation's right-hand side, which holds vA_ddot and
+    # vB_ddot but not w's; z likewise); T_A, T_B all of them; alpha_l2 the relative wind
+    # at midspan, U and the support rates (s.6, s.7.2).
+    inputs = tuple(v.name for v in V)
+    support = ("uA", "vA", "wA", "uB", "vB", "wB")
+    transverse = {axis: tuple(n for n in inputs if not n.endswith("_ddot") or n[0] == comp)
+                  for axis, comp in (("y", "v"), ("z", "w"))}
+    support_field = {"v": ("vA", "vB"), "w": ("wA", "wB"), "theta": ()}
     for d, unit, word in (("v", "m", "in-plane (+y up)"), ("w", "m", "out-of-plane (+z downwind)"),
                           ("theta", "rad", "torsional (radians, +: ice turns up)")):
         for k in range(1, N + 1):
-            add(Variable(f"q_{d}{k}", "output", unit, f"Modal coordinate of the {word} sine mode {k}"))
+            add(Variable(f"q_{d}{k}", "output", unit, f"Modal coordinate of the {word} sine mode {k}",
+                         depends_on=()))
     where = {"l4": "x = l/4", "l2": "x = l/2", "3l4": "x = 3l/4", "probe": "x = x_probe"}
     for d, unit, word in (("v", "m", "In-plane displacement (+y up)"),
                           ("w", "m", "Out-of-plane displacement (+z downwind)"),
                           ("theta", "rad", "Torsion angle (radians)")):
         for key, text in where.items():
             add(Variable(f"{d}_{key}", "output", unit,
-                         f"{word} at {text}, from the static configuration, support motion included"))
-    add(Variable("tau", "output", "N", "Dynamic tension increment (uniform along the span)"))
-    add(Variable("T_A", "output", "N", "Total conductor tension at support A"))
-    add(Variable("T_B", "output", "N", "Total conductor tension at support B"))
+                         f"{word} at {text}, from the static configuration, support motion included",
+                         depends_on=support_field[d]))
+    add(Variable("tau", "output", "N", "Dynamic tension increment (uniform along the span)",
+                 depends_on=support))
+    add(Variable("T_A", "output", "N", "Total conductor tension at support A", depends_on=inputs))
+    add(Variable("T_B", "output", "N", "Total conductor tension at support B", depends_on=inputs))
     for end, sense in (("A", "pulls A toward the span"), ("B", "pulls B toward the span")):
         for axis, text in (("x", "along +x"), ("y", "along +y (up)"), ("z", "along +z (downwind)")):
             add(Variable(f"F{end}_{axis}", "output", "N",
-                         f"Force of the conductor on support {end} {text}; it {sense}"))
+                         f"Force of the conductor on support {end} {text}; it {sense}",
+                         depends_on=support if axis == "x" else transverse[axis]))
     add(Variable("alpha_l2", "output", "rad",
-                 "Angle of attack at midspan, deviation from theta0 (radians)"))
+                 "Angle of attack at midspan, deviation from theta0 (radians)",
+                 depends_on=("U", "vA_dot", "wA_dot", "vB_dot", "wB_dot")))
     # -- parameters ------------------------------------------------------------------------
     par = [
         ("H", "N", "Horizontal static tension"),

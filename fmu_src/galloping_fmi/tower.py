@@ -35,11 +35,15 @@ def tower_variables(physics, config: dict) -> list[Variable]:
             V.append(Variable(f"F{side}_{axis}", "input", "N",
                               f"Force of the {text} on the tower top, {word}",
                               float(getattr(p, f"F{side}_{axis}_static"))))
+    # depends_on (docs/MODEL.md s.10.1): displacement and velocity are state; the
+    # acceleration (load - c u' - k u)/mass takes the forces of its own axis, both sides
     for suffix, unit, word in (("", "m", "Displacement"), ("_dot", "m/s", "Velocity"),
                                ("_ddot", "m/s2", "Acceleration")):
         for comp, (axis, text) in zip("uvw", _AXES):
+            forces = tuple(f"F{side}_{axis}" for side, _ in _SIDES) if suffix == "_ddot" else ()
             V.append(Variable(f"{comp}{suffix}", "output", unit,
-                              f"{word} of the tower top, {text}, from its static position"))
+                              f"{word} of the tower top, {text}, from its static position",
+                              depends_on=forces))
     words = {"mass": ("kg", "Modal mass of the tower-top mode"),
              "f": ("Hz", "Natural frequency of the tower-top mode"),
              "xi": ("1", "Damping ratio of the tower-top mode")}

@@ -50,6 +50,13 @@ class Variable:
     against it on leaving initialisation, in table order, before the model is made (the
     native core checks the same ranges, generated from this table), and ``minimum`` /
     ``maximum`` default to its bounds.
+    ``depends_on`` (outputs only): the names of the inputs that the output depends on
+    directly at a communication point (direct feedthrough: the output changes when the
+    input is set, before any step), in any order; ``()`` declares that it depends on no
+    input; ``None`` declares nothing (an importer then assumes every input). The build
+    writes it as the output's FMI 2.0 ``ModelStructure`` ``dependencies``
+    (:func:`dependency_indices`); tests/test_output_dependencies.py checks every
+    declaration against the physics.
     """
 
     name: str
@@ -61,8 +68,18 @@ class Variable:
     minimum: float | None = None
     maximum: float | None = None
     allowed: object = None
+    depends_on: tuple[str, ...] | None = None
 
     def __post_init__(self):
+        if self.depends_on is not None:
+            if self.causality != "output":
+                raise ValueError(f"variable {self.name!r}: depends_on is for outputs only "
+                                 f"(causality is {self.causality!r})")
+            if isinstance(self.depends_on, str) or not all(
+                    isinstance(n, str) for n in self.depends_on):
+                raise TypeError(f"variable {self.name!r}: depends_on = {self.depends_on!r}: "
+                                "must be a tuple of input names")
+            object.__setattr__(self, "depends_on", tuple(self.depends_on))
         if self.allowed is not None:
             if self.minimum is None:
                 object.__setattr__(self, "minimum", self.allowed.minimum)
@@ -78,3 +95,28 @@ def check_order(variables: list[Variable], inputs, outputs) -> None:
         if names != expected:
             raise RuntimeError(f"the {causality}s of the variable table are not the model's "
                                f"order: {names} != {expected}")
+    for v in variables:   # every declared dependency names an input of the table
+        if v.causality == "output":
+            dependency_indices(variables, v)
+
+
+#: FMI 2.0 ``dependenciesKind`` written for every declared dependency: "dependent" (no
+#: particular structure), which is true of every dependency (the stronger kinds
+#: "constant", "fixed", ... promise a linear factor).
+DEPENDENCY_KIND = "dependent"
+
+
+def dependency_indices(variables: list[Variable], output: Variable) -> list[int] | None:
+    """The 1-based positions in ``variables`` (the FMI 2.0 ``ModelVariables`` index, which
+    is the value reference + 1) of the inputs that ``output`` depends on, ascending; None
+    when it declares nothing (``depends_on`` None). Raises ValueError for a name that is
+    not an input of the table."""
+    if output.depends_on is None:
+        return None
+    index = {v.name: i for i, v in enumerate(variables, start=1) if v.causality == "input"}
+    missing = [n for n in output.depends_on if n not in index]
+    if missing:
+        raise ValueError(f"output {output.name!r}: depends_on names {', '.join(map(repr, missing))}, "
+                         f"which {'is' if len(missing) == 1 else 'are'} not an input of the table "
+                         f"(inputs: {', '.join(index) or 'none'})")
+    return sorted({index[n] for n in output.depends_on})

@@ -39,7 +39,8 @@ _KIND = {int: "Integer", str: "String", float: "Real"}
 def wind_variables(physics, config: dict) -> list[Variable]:
     """Output U [m/s], then the parameters of ``galloping.wind.WindParameters``."""
     p = W.WindParameters()
-    V = [Variable("U", "output", "m/s", "Wind speed normal to the span, toward +z (>= 0)")]
+    V = [Variable("U", "output", "m/s", "Wind speed normal to the span, toward +z (>= 0)",
+                  depends_on=())]   # a function of time alone: no input
     for f in fields(W.WindParameters):
         unit, text = _WORDS[f.name]
         kind = _KIND[type(getattr(p, f.name))]
