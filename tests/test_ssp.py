@@ -217,6 +217,42 @@ def test_package_holds_the_description(packages, fmus, spans):
     assert got["default_experiment"] == (0.0, 600.0, 0.001)
 
 
+@pytest.mark.parametrize("spans", [None, 2])
+def test_package_carries_what_ecos_and_omsimulator_need(packages, spans):
+    """OMSimulator 3.0 takes the system type from its vendor annotation inside ssd:System
+    (``xmlns:oms`` on the root); ecos applies the .ssv values of one parameter-set name per
+    ``init``, so every .ssv carries the same name, "default" (docs/coupling.md)."""
+    from xml.etree import ElementTree as ET
+
+    oms = "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd"
+    ns = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+          "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
+          "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues", "oms": oms}
+    with zipfile.ZipFile(packages[spans]) as z:
+        text = z.read("SystemStructure.ssd").decode()
+        root = ET.fromstring(text)
+        sets = {name: ET.fromstring(z.read(name)) for name in z.namelist() if name.endswith(".ssv")}
+    first_tag = text[text.index("<ssd:SystemStructureDescription"):].split(">", 1)[0]
+    assert f'xmlns:oms="{oms}"' in first_tag
+    system = root.find("ssd:System", ns)
+    assert system[-1].tag == f"{{{ns['ssd']}}}Annotations"   # the last child in SSP 1.0
+    annotation = system[-1].find("ssc:Annotation", ns)
+    assert annotation.get("type") == "org.openmodelica"
+    master = annotation.find("oms:Annotations/oms:SimulationInformation/oms:FixedStepMaster", ns)
+    assert master is not None
+    assert float(master.get("stepSize")) == 0.001   # the package's step
+    assert master.get("description") == "oms-ma"
+    assert float(master.get("absoluteTolerance")) > 0 and float(master.get("relativeTolerance")) > 0
+    # one .ssv per component, bound at component level, all in the set "default"
+    components = system.findall("ssd:Elements/ssd:Component", ns)
+    assert len(sets) == len(components)
+    assert {ps.get("name") for ps in sets.values()} == {"default"}
+    for c in components:
+        bindings = c.findall("ssd:ParameterBindings/ssd:ParameterBinding", ns)
+        assert [b.get("source") for b in bindings] == [f"resources/{c.get('name')}.ssv"]
+    assert system.find("ssd:ParameterBindings", ns) is None   # none at system level
+
+
 def test_fmpy_reader_accepts_both_packages_in_a_fresh_process(packages):
     """The project's before-stop check: ``read_ssd(path, validate=True)`` in a new Python."""
     code = ("import sys; from fmpy.ssp.ssd import read_ssd\n"

@@ -17,7 +17,8 @@ is a comparison on one system. The package is split by concern:
 * :mod:`.reader`: ``bound_parameters``, ``ssp_contents``;
 * :mod:`.libcosim_runner` (child program :mod:`.libcosim_child`): ``run_ssp_libcosim``;
 * :mod:`.fmpy_runner`: ``run_ssp_fmpy``, its fmpy work-arounds version-gated in
-  :mod:`galloping_cosim.fmpy_workarounds`.
+  :mod:`galloping_cosim.fmpy_workarounds`;
+* :mod:`.ecos_runner`: ``run_ssp_ecos`` (ecos, PyPI ``ecospy``, with ``tbb``).
 
 Running the packages (measured, tests/test_ssp.py):
 
@@ -41,12 +42,14 @@ from __future__ import annotations
 from ..system import (AXES, COUPLING, TOWER_TO_LINE, SystemDescription, line_values,
                       system_description)
 from .common import SspRunError, _structured  # _structured: used by tests/test_ssp.py
+from .ecos_runner import EcosUnavailable, run_ssp_ecos
 from .fmpy_runner import FMPY_DIFFERENCES, FmpySspWarning, fmpy_parameter_set, run_ssp_fmpy
 from .libcosim_runner import run_ssp_libcosim
 from .reader import bound_parameters, ssp_contents
-from .writer import (OSP_ANNOTATION_TYPE, OSP_NS, SSC_NS, SSD_NS, SSV_NS, ssd_bytes, ssv_bytes,
-                     write_ssp)
+from .writer import (OMS_ANNOTATION_TYPE, OMS_NS, OSP_ANNOTATION_TYPE, OSP_NS, PARAMETER_SET,
+                     SSC_NS, SSD_NS, SSV_NS, ssd_bytes, ssv_bytes, write_ssp)
 
 __all__ = ["SystemDescription", "system_description", "line_values", "write_ssp",
-           "run_ssp_libcosim", "run_ssp_fmpy", "bound_parameters", "fmpy_parameter_set",
-           "ssp_contents", "SspRunError", "FmpySspWarning", "FMPY_DIFFERENCES"]
+           "run_ssp_libcosim", "run_ssp_fmpy", "run_ssp_ecos", "bound_parameters",
+           "fmpy_parameter_set", "ssp_contents", "SspRunError", "FmpySspWarning",
+           "EcosUnavailable", "FMPY_DIFFERENCES", "PARAMETER_SET"]

@@ -7,6 +7,10 @@ raise :class:`SspRunError` when a run stops before its stop time.
 """
 from __future__ import annotations
 
+import os
+import sys
+import tempfile
+from contextlib import contextmanager
 from typing import Sequence
 
 import numpy as np
@@ -25,6 +29,38 @@ def _structured(rows: np.ndarray, names: Sequence[str]) -> np.ndarray:
     for i, n in enumerate(names, start=1):
         out[n] = rows[:, i]
     return out
+
+
+@contextmanager
+def _captured_output():
+    """Collect what C code writes to file descriptors 1 and 2 (libcosim's Boost.Log and
+    ecos's spdlog console sinks write to stdout) while the block runs; yields a function
+    returning the text so far (its ``.size()``: the bytes so far, a cheap test for news),
+    which keeps the whole text as ``.final`` once the block ends (the runners then give
+    it back to the caller's stdout, filtered by level)."""
+    for stream in (sys.stdout, sys.stderr):
+        stream.flush()
+    saved = [os.dup(1), os.dup(2)]
+    tmp = tempfile.TemporaryFile(mode="w+b")
+    os.dup2(tmp.fileno(), 1)
+    os.dup2(tmp.fileno(), 2)
+
+    def text() -> str:
+        tmp.flush()
+        tmp.seek(0)
+        return tmp.read().decode("utf-8", "replace")
+    text.size = lambda: os.fstat(tmp.fileno()).st_size
+    try:
+        yield text
+    finally:
+        for stream in (sys.stdout, sys.stderr):
+            stream.flush()
+        os.dup2(saved[0], 1)
+        os.dup2(saved[1], 2)
+        for fd in saved:
+            os.close(fd)
+        text.final = text()
+        tmp.close()
 
 
 __all__ = ["SspRunError"]

@@ -18,13 +18,12 @@ import re
 import sys
 import tempfile
 import warnings
-from contextlib import contextmanager
 from pathlib import Path
 from typing import Sequence
 
 import numpy as np
 
-from .common import SspRunError, _structured
+from .common import SspRunError, _captured_output, _structured
 
 #: Nanoseconds per second: libcosim's times and steps are integers in nanoseconds.
 _NS = 1_000_000_000
@@ -41,36 +40,6 @@ def _to_ns(seconds: float, what: str) -> int:
 
 _LEVELS = ("trace", "debug", "info", "warning", "error", "fatal")
 _LEVEL_TAG = re.compile(r"\]\s*\[(trace|debug|info|warning|error|fatal)\]")
-
-
-@contextmanager
-def _captured_output():
-    """Collect what C code writes to file descriptors 1 and 2 (libcosim's Boost.Log
-    console sink writes to stdout) while the block runs; yields a function returning the
-    text so far. Afterwards the text is given back to the caller's stdout by
-    :func:`_echo` (filtered by level)."""
-    for stream in (sys.stdout, sys.stderr):
-        stream.flush()
-    saved = [os.dup(1), os.dup(2)]
-    tmp = tempfile.TemporaryFile(mode="w+b")
-    os.dup2(tmp.fileno(), 1)
-    os.dup2(tmp.fileno(), 2)
-
-    def text() -> str:
-        tmp.flush()
-        tmp.seek(0)
-        return tmp.read().decode("utf-8", "replace")
-    try:
-        yield text
-    finally:
-        for stream in (sys.stdout, sys.stderr):
-            stream.flush()
-        os.dup2(saved[0], 1)
-        os.dup2(saved[1], 2)
-        for fd in saved:
-            os.close(fd)
-        text.final = text()
-        tmp.close()
 
 
 def _level_of(line: str) -> int | None:

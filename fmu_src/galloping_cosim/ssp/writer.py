@@ -14,11 +14,19 @@ as fmpy's reader and libcosim's parser, which matches literal prefixes, expect):
 * one component-level ``ssd:ParameterBinding`` per component, ``resources/<instance>.ssv``,
   with every parameter of the FMU under its own variable name (plus the zeroed unused
   tower inputs). A *system-level* binding with ``component.variable`` names would pass
-  fmpy's reader but libcosim silently ignores it (docs/fmi-notes.md), hence component level;
+  fmpy's reader but libcosim silently ignores it (docs/fmi-notes.md), hence component level.
+  Every ``.ssv`` of a package is one parameter set, ``ssv:ParameterSet name=``
+  :data:`PARAMETER_SET` ("default"): ecos applies ``.ssv`` values only for the set named
+  at ``init(parameter_set=NAME)``, grouping the files by that name, so one name gives every
+  component its values (libcosim and OMSimulator apply the bindings whatever the name);
 * ``ssd:DefaultExperiment startTime stopTime`` [s] with libcosim's annotation
   ``com.opensimulationplatform`` / ``osp:FixedStepAlgorithm baseStepSize`` [s] (libcosim's
   ssp_parser reads it; other importers ignore the annotation; fmpy has no step in the
-  package and takes it as an argument).
+  package and takes it as an argument);
+* inside ``ssd:System``, OMSimulator's annotation ``org.openmodelica`` /
+  ``oms:SimulationInformation`` / ``oms:FixedStepMaster stepSize`` [s] (the same step):
+  OMSimulator 3.0 takes the system's type from it and refuses a package without it
+  (``importFile``: "[NewSystem] internal error"); the other importers ignore it.
 
 Every package passes ``fmpy.ssp.ssd.read_ssd(path, validate=True)`` (SSD and every .ssv
 against the SSP 1.0 schemas fmpy ships).
@@ -39,7 +47,16 @@ SSV_NS = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
 #: libcosim's annotation namespace (open-simulation-platform/libcosim test data).
 OSP_NS = "http://opensimulationplatform.com/SSP/OSPAnnotations"
 OSP_ANNOTATION_TYPE = "com.opensimulationplatform"
-_PREFIXES = {"ssd": SSD_NS, "ssc": SSC_NS, "ssv": SSV_NS, "osp": OSP_NS}
+#: OMSimulator's annotation namespace (the schema URI that OMSimulator 3.0 writes).
+OMS_NS = "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd"
+OMS_ANNOTATION_TYPE = "org.openmodelica"
+#: OMSimulator's fixed-step master: the tolerances it requires with it (unused by a
+#: fixed-step co-simulation).
+OMS_TOLERANCE = 1e-4
+#: The name of the one parameter set of a package (every .ssv's ssv:ParameterSet name);
+#: ecos: ``EcosSimulation(...).init(parameter_set=PARAMETER_SET)``.
+PARAMETER_SET = "default"
+_PREFIXES = {"ssd": SSD_NS, "ssc": SSC_NS, "ssv": SSV_NS, "osp": OSP_NS, "oms": OMS_NS}
 
 
 def _q(prefix: str, tag: str) -> str:
@@ -137,6 +154,7 @@ def ssd_bytes(description: SystemDescription, sources: Mapping[str, str],
     for s, sv, d, dv in description.connection_pairs():
         ET.SubElement(connections, _q("ssd", "Connection"), startElement=s, startConnector=sv,
                       endElement=d, endConnector=dv)
+    _oms_annotation(system, description.step)
     root.append(_units_element("ssd", used_units))
     experiment = ET.SubElement(root, _q("ssd", "DefaultExperiment"),
                                startTime=_number(start_time), stopTime=_number(description.stop_time))
@@ -145,6 +163,18 @@ def ssd_bytes(description: SystemDescription, sources: Mapping[str, str],
     algorithm = ET.SubElement(annotation, _q("osp", "Algorithm"))
     ET.SubElement(algorithm, _q("osp", "FixedStepAlgorithm"), baseStepSize=_number(description.step))
     return _xml_bytes(root)
+
+
+def _oms_annotation(system: ET.Element, step: float) -> None:
+    """OMSimulator's ``ssd:Annotations`` (the last child of ``ssd:System`` in SSP 1.0): a
+    fixed-step co-simulation master with ``step`` [s]."""
+    annotations = ET.SubElement(system, _q("ssd", "Annotations"))
+    annotation = ET.SubElement(annotations, _q("ssc", "Annotation"), type=OMS_ANNOTATION_TYPE)
+    information = ET.SubElement(ET.SubElement(annotation, _q("oms", "Annotations")),
+                                _q("oms", "SimulationInformation"))
+    ET.SubElement(information, _q("oms", "FixedStepMaster"), description="oms-ma",
+                  stepSize=_number(step), absoluteTolerance=_number(OMS_TOLERANCE),
+                  relativeTolerance=_number(OMS_TOLERANCE))
 
 
 def _system_text(d: SystemDescription) -> str:
@@ -186,7 +216,7 @@ def write_ssp(out_dir: Path | str | None = None, spans: int | None = None, wind_
         for inst, values in description.parameters.items():
             model = description.components[inst]
             table = {v.name: v for v in variable_table(model, description.modes_of(model))}
-            z.writestr(ssv_sources[inst], ssv_bytes(f"{inst}_parameters", values, table))
+            z.writestr(ssv_sources[inst], ssv_bytes(PARAMETER_SET, values, table))
         for model, path in by_model.items():
             # an FMU is already compressed: store it, so that importers unpack it fast
             z.write(path, sources[model], compress_type=zipfile.ZIP_STORED)
@@ -194,5 +224,5 @@ def write_ssp(out_dir: Path | str | None = None, spans: int | None = None, wind_
     return target
 
 
-__all__ = ["OSP_ANNOTATION_TYPE", "OSP_NS", "SSC_NS", "SSD_NS", "SSV_NS", "ssd_bytes", "ssv_bytes",
-           "write_ssp"]
+__all__ = ["OMS_ANNOTATION_TYPE", "OMS_NS", "OSP_ANNOTATION_TYPE", "OSP_NS", "PARAMETER_SET",
+           "SSC_NS", "SSD_NS", "SSV_NS", "ssd_bytes", "ssv_bytes", "write_ssp"]
