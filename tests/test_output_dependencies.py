@@ -11,7 +11,8 @@ not there). A change within round-off (:data:`ROUND_OFF` of the output's size) i
 dependence: the vertical reactions FA_y, FB_y do not depend on the horizontal support
 accelerations wA_ddot, wB_ddot in the equations (docs/MODEL.md s.7.3: the in-plane modal
 equation gives m (q_v'' + e_r cos0 q_th'') without them), yet the kernel's 3x3 mass-block
-solve and its recombination leave about 1e-14 N.
+solve and its recombination leave about 3e-14 N. An output declared to depend on no
+input at all must come out bit-identical.
 """
 import numpy as np
 import pytest
@@ -46,6 +47,10 @@ def measured_dependencies(outputs, state_and_inputs, input_scale, table):
             bumped[i] += input_scale[i]
             after = outputs(state, bumped)
             for j, out in enumerate(outs):
+                if not declared[out] and after[j] != base[j]:
+                    changed_declared_independent.append(
+                        f"{out}, declared to depend on no input, changed by "
+                        f"{after[j] - base[j]:.3g} when {name} moved")
                 if abs(after[j] - base[j]) > ROUND_OFF * max(1.0, abs(base[j]), abs(after[j])):
                     found[out].add(name)
                     if name not in declared[out]:
