@@ -227,7 +227,7 @@ def test_bad_input_is_discarded_with_the_pythonfmu_message(tower_fmu, native_tow
 
 def _poisoned(path, blob: bytes) -> bytes:
     """The serialised state with the tower state u = u_dot = 1e308 (its next step
-    overflows): the pythonfmu FMU's JSON, the native FMU's binary layout (fmi2_core.c:
+    overflows): the pythonfmu FMU's JSON, the native FMU's binary layout (native_state.c:
     6 uint32, time, last time, the values, then the model state)."""
     if path.stem == "Tower":
         state = json.loads(blob.decode())

@@ -11,8 +11,9 @@ documentation and default experiment; its own model identifier (the entry's name
 ``<twin>Native``) and GUID. Its binary is
 
 - the kernel's entry points compiled ahead of time (:mod:`galloping_native.aot`),
-- the one FMI core ``c/fmi2_core.c`` (with ``c/fmi2_state.c``) and the entry's model file (``c/line_model.c``,
-  ``c/tower_model.c``, ``c/wind_model.c``),
+- the one FMI core ``c/native_core.c`` (with ``c/native_state.c``), the front end of its
+  version of the standard (``c/fmi2_functions.c``; ``fmi_version=3``: ``c/fmi3_functions.c``)
+  and the entry's model file (``c/line_model.c``, ``c/tower_model.c``, ``c/wind_model.c``),
 - the headers generated here, one function each (:func:`generated_headers`):
   ``galloping_kernel.h`` (:func:`kernel_header`), ``model_table.h``
   (:func:`model_table_header`, from the variable table with its ranges and the entry's
@@ -21,8 +22,10 @@ documentation and default experiment; its own model identifier (the entry's name
   contract, ``line_contract.h``, ``tower_contract.h`` or ``wind_contract.h``),
 
 linked by the C compiler (``$CC``, else cc, gcc or clang) into
-``binaries/linux64/<identifier>.so`` that needs only the C library and libm. The FMI 2.0
-headers are fmpy's (``fmpy/c-code``). A C compiler is needed at build time only; without
+``binaries/linux64/<identifier>.so`` (FMI 3.0: ``binaries/x86_64-linux/``) that needs only
+the C library and libm and exports only its version's ``fmi2*`` or ``fmi3*``. The FMI
+headers are fmpy's (``fmpy/c-code``). An FMI 3.0 FMU's XML is written by
+:mod:`galloping_build.fmi3` from the same table (with the arrays and the terminals). A C compiler is needed at build time only; without
 one, :class:`NativeBuildError` says so and nothing else of the build is affected.
 """
 from __future__ import annotations
@@ -46,9 +49,11 @@ import galloping
 from galloping import jit
 import galloping_native
 from galloping_fmi.core import BUILD_CONFIG
+from galloping_fmi.variables import array_elements
 from galloping_native import codegen
 
 from . import documentation
+from . import fmi3
 from .model_description import complete_model_description
 from .registry import REGISTRY, FmuEntry, build_config, default_dist, native_twin
 
@@ -117,14 +122,16 @@ def kernel_header(aot) -> str:
     return aot.kernel_header()
 
 
-def model_table_header(name: str, variables, modes: int | None, guid: str) -> str:
+def model_table_header(name: str, variables, modes: int | None, guid: str, arrays=()) -> str:
     """``model_table.h``: the variable table for the C core (value reference = position),
     each parameter's range (``Variable.allowed``, e.g. from LINE_RANGES or WIND_RANGES), a
     String variable's start with the reason it is the only value accepted (the registry
     entry's ``string_rules``), VR_<name> macros, and the model file's own constants (the
     entry's ``table_constants``, e.g. the line's mode count); written from the same table
     as the XML, never by hand. ``name``: the pythonfmu twin, ``modes``: Galerkin modes per
-    direction (None without mode variants), ``guid``: the FMU's GUID."""
+    direction (None without mode variants), ``guid``: the FMU's GUID (FMI 3.0: its
+    instantiation token), ``arrays``: the FMI 3.0 arrays (``FmuSpec.array_table``), whose
+    value references follow the table's and VR_TIME."""
     twin = native_entry(name)
     kinds = {"Integer": "NV_INTEGER", "String": "NV_STRING", "Real": "NV_REAL"}
     rows = []
@@ -169,8 +176,21 @@ def model_table_header(name: str, variables, modes: int | None, guid: str) -> st
              f"#define N_VARIABLES {len(variables)}",
              *own, *firsts, ""]
     lines += [f"#define VR_{v.name} {i}" for i, v in enumerate(variables)]
-    lines += ["", "static const NativeVariable NATIVE_VARIABLES[N_VARIABLES] = {", *rows, "};",
-              "", "#endif", ""]
+    lines += ["", "static const NativeVariable NATIVE_VARIABLES[N_VARIABLES] = {", *rows, "};", ""]
+    # FMI 3.0 (galloping_build.fmi3): the independent variable, then the arrays
+    vr_of = {v.name: i for i, v in enumerate(variables)}
+    array_vrs = fmi3.array_value_references(variables, arrays)
+    lines += ["/* FMI 3.0 only: the independent variable time and the arrays (galloping_build.fmi3) */",
+              f"#define VR_TIME {fmi3.time_value_reference(variables)}",
+              f"#define N_ARRAYS {len(arrays)}"]
+    for k, a in enumerate(arrays):
+        array_elements(variables, a)   # checks the elements agree
+        lines.append(f"static const unsigned ARRAY_{k}_ELEMENTS[{len(a.elements)}] = "
+                     f"{{{', '.join(str(vr_of[n]) for n in a.elements)}}};")
+    lines.append("static const NativeArray NATIVE_ARRAYS[N_ARRAYS + 1] = {")
+    lines += [f"    {{{_c_string(a.name)}, {array_vrs[a.name]}, {len(a.elements)}, ARRAY_{k}_ELEMENTS}},"
+              for k, a in enumerate(arrays)]
+    lines += ["    {NULL, 0, 0, NULL}", "};", "", "#endif", ""]
     return "\n".join(lines)
 
 
@@ -184,13 +204,23 @@ def contract_headers(twin: FmuEntry, modes: int | None) -> dict[str, str]:
 
 
 def generated_headers(twin: FmuEntry, variables, modes: int | None, guid: str, aot,
-                      contracts: dict[str, str] | None = None) -> dict[str, str]:
+                      contracts: dict[str, str] | None = None, arrays=()) -> dict[str, str]:
     """Every C header the build generates into the compiler's include folder: file name ->
     text (``contracts``: :func:`contract_headers`, when already made). One more generated
     header is one more line here."""
     return {"galloping_kernel.h": kernel_header(aot),
-            "model_table.h": model_table_header(twin.twin_of, variables, modes, guid),
+            "model_table.h": model_table_header(twin.twin_of, variables, modes, guid, arrays),
             **(contract_headers(twin, modes) if contracts is None else contracts)}
+
+
+def _header_words(spec, identifier: str) -> tuple[str, str]:
+    """(generationTool, description) of a native FMU's XML, either version."""
+    import llvmlite
+    import numba
+
+    return (f"galloping-line native build (numba {numba.__version__}, llvmlite {llvmlite.__version__})",
+            spec.description.replace("documentation/index.html",
+                                     "documentation/index.html; native binary"))
 
 
 def base_model_description(spec, variables, identifier: str, guid: str) -> bytes:
@@ -198,17 +228,13 @@ def base_model_description(spec, variables, identifier: str, guid: str) -> bytes
     InitialUnknowns, the outputs' dependencies:
     :func:`galloping_build.model_description.complete_model_description`), in the form
     pythonfmu writes it for the pythonfmu twin (``Outputs`` with bare ``Unknown index``)."""
-    import llvmlite
-    import numba
-
+    tool, description = _header_words(spec, identifier)
     root = ET.Element("fmiModelDescription", {
         "fmiVersion": "2.0", "modelName": identifier, "guid": guid,
-        "generationTool": f"galloping-line native build (numba {numba.__version__}, "
-                          f"llvmlite {llvmlite.__version__})",
+        "generationTool": tool,
         "generationDateAndTime": datetime.now(timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"),
         "variableNamingConvention": "structured",
-        "description": spec.description.replace("documentation/index.html",
-                                                "documentation/index.html; native binary"),
+        "description": description,
         "author": "galloping-line project", "license": "MIT", "version": galloping.__version__})
     ET.SubElement(root, "CoSimulation", {
         "modelIdentifier": identifier, "needsExecutionTool": "false",
@@ -243,16 +269,23 @@ def base_model_description(spec, variables, identifier: str, guid: str) -> bytes
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
 
 
-def _compile(compiler: str, build: Path, objects, model_file: str, target: Path) -> str:
+#: The FMI front end of each version (c/): the entry points over the one core.
+FRONT_ENDS = {2: "fmi2_functions.c", 3: "fmi3_functions.c"}
+#: The versions of the standard a native FMU is built for (``--fmi3``: 3).
+FMI_VERSIONS = tuple(FRONT_ENDS)
+
+
+def _compile(compiler: str, build: Path, objects, model_file: str, target: Path,
+             fmi_version: int = 2) -> str:
     import fmpy
 
     headers = Path(fmpy.__file__).resolve().parent / "c-code"
     script = build / "exports.map"
-    script.write_text("{ global: fmi2*; local: *; };\n")
+    script.write_text(f"{{ global: fmi{fmi_version}*; local: *; }};\n")
     command = [compiler, "-shared", "-fPIC", "-O2", "-std=c99", "-Wall", "-Wextra",
                "-Wno-unused-parameter", f"-I{build}", f"-I{C_SOURCES}", f"-I{headers}",
-               "-o", str(target), str(C_SOURCES / "fmi2_core.c"), str(C_SOURCES / "fmi2_state.c"),
-               str(C_SOURCES / model_file),
+               "-o", str(target), str(C_SOURCES / "native_core.c"), str(C_SOURCES / "native_state.c"),
+               str(C_SOURCES / FRONT_ENDS[fmi_version]), str(C_SOURCES / model_file),
                *map(str, objects), "-lm", f"-Wl,--version-script={script}", "-Wl,-z,defs",
                # every kernel object is linked; the entry points this model file does not
                # call (another FMU's) are dropped
@@ -263,26 +296,47 @@ def _compile(compiler: str, build: Path, objects, model_file: str, target: Path)
     return p.stderr   # the compiler's warnings (none expected: the tests check)
 
 
+#: The platform folder under binaries/ of each version (FMI 3.0: the platform tuple).
+PLATFORM_FOLDERS = {2: "linux64", 3: "x86_64-linux"}
+
+
+def model_description_xml(spec, variables, arrays, identifier: str, guid: str,
+                          fmi_version: int) -> bytes:
+    """The complete modelDescription.xml of a native FMU of either version, from one table."""
+    if fmi_version == 3:
+        tool, description = _header_words(spec, identifier)
+        return fmi3.model_description(spec, variables, arrays, identifier, guid, tool, description)
+    return complete_model_description(base_model_description(spec, variables, identifier, guid),
+                                      variables)
+
+
 def build_native_fmu(name: str = "GallopingLine", out_dir: Path | str | None = None,
-                     modes: int | None = None) -> Path:
+                     modes: int | None = None, fmi_version: int = 2) -> Path:
     """Build the native twin of pythonfmu FMU ``name`` into ``out_dir`` (default dist/);
-    ``modes``: its mode variant. Returns its path. Raises NativeBuildError (no twin, no
-    compiler, another platform) before any work."""
+    ``modes``: its mode variant; ``fmi_version``: 2 (FMI 2.0) or 3 (FMI 3.0, file
+    ``<name>_fmi3.fmu``: the same table, core and model file behind the FMI 3.0 front end).
+    Returns its path. Raises NativeBuildError (no twin, no compiler, another platform)
+    before any work."""
+    if fmi_version not in FMI_VERSIONS:
+        raise ValueError(f"fmi_version = {fmi_version!r}: must be one of {FMI_VERSIONS}")
     twin = native_entry(name)
     compiler = find_c_compiler()
-    folder = _platform_folder()
+    _platform_folder()
+    folder = PLATFORM_FOLDERS[fmi_version]
     from galloping_native import aot   # compiles the kernel's entry points (numba): after the checks
 
     spec = twin.spec
     config = build_config(spec, modes)
     variables = spec.variable_table(galloping, config)
+    arrays = spec.array_table(config)
     identifier = twin.name
     out_dir = Path(out_dir) if out_dir is not None else default_dist()
     out_dir.mkdir(parents=True, exist_ok=True)
-    target = out_dir / twin.file_name(modes)
-    # the GUID: a digest of the XML and the sources the binary is made of
-    digest = hashlib.sha256(re.sub(rb'generationDateAndTime="[^"]*"', b"",
-                                   base_model_description(spec, variables, identifier, "")))
+    target = out_dir / twin.file_name(modes, fmi_version)
+    # the GUID (FMI 3.0: the instantiation token): a digest of the XML and the sources the
+    # binary is made of
+    digest = hashlib.sha256(re.sub(rb'generationDateAndTime="[^"]*"', b"", model_description_xml(
+        spec, variables, arrays, identifier, "", fmi_version)))
     for source in sorted(C_SOURCES.iterdir()):
         digest.update(source.read_bytes())
     # the whole kernel package the objects are compiled from (not only its __init__.py)
@@ -298,26 +352,29 @@ def build_native_fmu(name: str = "GallopingLine", out_dir: Path | str | None = N
             objects = aot.compile_objects(build / "kernel")
         except aot.NativeBuildError as err:   # the kernel left a symbol to the linker
             raise NativeBuildError(str(err)) from err
-        headers = generated_headers(twin, variables, modes_used, guid, aot, contracts)
+        headers = generated_headers(twin, variables, modes_used, guid, aot, contracts, arrays)
         for header, text in headers.items():
             (build / header).write_text(text)
         library = build / f"{identifier}.so"
-        warnings = _compile(compiler, build, objects, twin.model_file, library)
+        warnings = _compile(compiler, build, objects, twin.model_file, library, fmi_version)
         if warnings.strip():
             print(f"C compiler warnings for {identifier}:\n{warnings}", file=sys.stderr)
-        xml = complete_model_description(base_model_description(spec, variables, identifier, guid),
-                                         variables)
+        xml = model_description_xml(spec, variables, arrays, identifier, guid, fmi_version)
         doc = documentation.documentation_html(
             spec, variables, galloping.__version__, config, title=identifier,
             status_note=documentation.NATIVE_STATUS_NOTE.format(twin=twin.twin_of),
             host_note=documentation.NATIVE_HOST_NOTE.format(name=identifier),
             built_with=documentation.NATIVE_BUILT_WITH)
+        terminals = fmi3.terminals_and_icons(twin.twin_of) if fmi_version == 3 else None
         partial = target.with_name(target.name + ".part")
         with zipfile.ZipFile(partial, "w", compression=zipfile.ZIP_DEFLATED) as fmu:
             fmu.writestr("modelDescription.xml", xml)
             fmu.write(library, f"binaries/{folder}/{identifier}.so")
             fmu.writestr("documentation/index.html", doc)
+            if terminals is not None:
+                fmu.writestr("terminalsAndIcons/terminalsAndIcons.xml", terminals)
             fmu.writestr(f"resources/{BUILD_CONFIG}",
-                         json.dumps({**config, "version": galloping.__version__, "native": True}))
+                         json.dumps({**config, "version": galloping.__version__, "native": True,
+                                     "fmi_version": f"{fmi_version}.0"}))
         partial.replace(target)   # never a half-written FMU under the real name
     return target

@@ -78,13 +78,17 @@ class FmuEntry:
         """The spec's default mode count (the variant without suffix), None without modes."""
         return self.spec.config_defaults.get("n_modes")
 
-    def file_name(self, modes: int | None = None) -> str:
-        """``<name>.fmu`` (default variant), ``<name>_<N>modes.fmu`` (N modes per direction)."""
+    def file_name(self, modes: int | None = None, fmi_version: int = 2) -> str:
+        """``<name>.fmu`` (default variant), ``<name>_<N>modes.fmu`` (N modes per direction);
+        FMI 3.0 (``fmi_version`` 3): ``<name>_fmi3.fmu``, ``<name>_<N>modes_fmi3.fmu``."""
         if modes is not None and not self.has_modes:
             raise ValueError(f"--modes applies to {modal_names(self.kind)} only, not to {self.name}")
+        if fmi_version not in (2, 3):
+            raise ValueError(f"fmi_version = {fmi_version!r}: must be 2 or 3")
+        stem = self.name
         if self.has_modes and modes not in (None, self.default_modes):
-            return f"{self.name}_{int(modes)}modes.fmu"
-        return f"{self.name}.fmu"
+            stem = f"{self.name}_{int(modes)}modes"
+        return f"{stem}{'_fmi3' if fmi_version == 3 else ''}.fmu"
 
 
 #: Every FMU of the project, by model identifier: the pythonfmu FMUs, then native twins.

@@ -50,6 +50,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Mapping, Sequence
 
+# the connection rules between the FMUs (forces, tower -> line, the towers' prediction) are
+# part of the FMUs' contract: written once in galloping_fmi.coupling (the FMI 3.0 terminals
+# are built from them too)
+from galloping_fmi.coupling import (AXES, EXTRAPOLATED_SUPPORTS, FORCES, PREDICTION,
+                                    SIDE_OF_END, TOWER_TO_LINE)
+
 #: How the project's master co-simulates these systems (``CoSimulation.run(..., **COUPLING)``,
 #: with ``coupling_arguments()``'s default connections): Gauss-Seidel in the description's
 #: order (wind, lines, towers), continuous inputs extrapolated linearly (the towers'
@@ -58,23 +64,6 @@ from typing import Mapping, Sequence
 #: 0.001 s run over 20 s (docs/coupling.md).
 COUPLING = {"algorithm": "gauss-seidel", "extrapolation": "linear", "refresh_feedthrough": True}
 
-#: Tower outputs -> line inputs at the end they support (suffix "" for displacements): what
-#: the line should hold over its next step (docs/MODEL.md s.10.1): the displacements half
-#: a step ahead and the mean accelerations over the next step; the velocities as they are.
-TOWER_TO_LINE = (("u_ahead", "u{end}"), ("v_ahead", "v{end}"), ("w_ahead", "w{end}"),
-                 ("v_dot", "v{end}_dot"), ("w_dot", "w{end}_dot"),
-                 ("v_ddot_ahead", "v{end}_ddot"), ("w_ddot_ahead", "w{end}_ddot"))
-#: Tower outputs for the lines' support displacements in a master that extrapolates them
-#: itself (SystemDescription.extrapolated_connections): held output -> plain output.
-EXTRAPOLATED_SUPPORTS = {"u_ahead": "u", "v_ahead": "v", "w_ahead": "w"}
-#: What a tower needs to predict the force of a span it carries (docs/MODEL.md s.10.1),
-#: per side: (source, output, tower input) with source "line" (the span), or "far" (the
-#: tower at the span's other end); {s} is the tower's side, {end}/{far} the span's ends.
-PREDICTION = (("line", "K_x", "K{s}_x"), ("line", "u{end}_reported", "u{s}_reported"),
-              ("line", "u{far}_reported", "u{s}_far_reported"), ("line", "t_out", "t{s}_forces"),
-              ("far", "u", "u{s}_far"), ("far", "u_dot", "u{s}_far_dot"),
-              ("far", "t_out", "t{s}_far"))
-AXES = ("x", "y", "z")
 
 
 @dataclass
@@ -442,15 +431,18 @@ def system_description(spans: int | None = None, wind_parameters=None, line_para
     for k, line in enumerate(line_names):
         connections.append(f"wind.U -> {line}.U")
         tower_a, tower_b = tower_names[k], tower_names[k + 1]
+        line_out, tower_in = FORCES
         for axis in AXES:
-            connections.append(f"{line}.FA_{axis} -> {tower_a}.F2_{axis}")
-            connections.append(f"{line}.FB_{axis} -> {tower_b}.F1_{axis}")
+            for end, tower_name in (("A", tower_a), ("B", tower_b)):
+                connections.append(f"{line}.{line_out.format(end=end, axis=axis)} -> "
+                                   f"{tower_name}.{tower_in.format(s=SIDE_OF_END[end], axis=axis)}")
         for end, tower_name in (("A", tower_a), ("B", tower_b)):
             for out, inp in TOWER_TO_LINE:
                 connections.append(f"{tower_name}.{out} -> {line}.{inp.format(end=end)}")
         # the tower at A carries the span on its side 2, the tower at B on its side 1
-        for side, end, far, tower_name, far_tower in (("2", "A", "B", tower_a, tower_b),
-                                                       ("1", "B", "A", tower_b, tower_a)):
+        for end, far, tower_name, far_tower in (("A", "B", tower_a, tower_b),
+                                                ("B", "A", tower_b, tower_a)):
+            side = SIDE_OF_END[end]
             for source, out, inp in PREDICTION:
                 src = line if source == "line" else far_tower
                 connections.append(f"{src}.{out.format(end=end, far=far)} -> "

@@ -94,6 +94,15 @@ class FmuSpec:
     #: ``build config -> (galloping.rules.Rule, ...)``: the rules that depend on other
     #: quantities (listed on the documentation page; None: the FMU has none)
     rules: Callable[[dict], tuple] | None = None
+    #: ``build config -> (variables.ArrayVariable, ...)``: the FMI 3.0 arrays over the
+    #: table's scalars (e.g. the line's q_v[N]); None: none
+    arrays: Callable[[dict], tuple] | None = None
+
+    def array_table(self, config: dict | None = None) -> tuple:
+        """The FMI 3.0 arrays for a build configuration (defaults filled in)."""
+        if self.arrays is None:
+            return ()
+        return tuple(self.arrays({**self.config_defaults, **(config or {})}))
 
     def variable_table(self, physics: ModuleType, config: dict | None = None) -> list:
         """The variable table for a build configuration (defaults filled in)."""
@@ -338,7 +347,7 @@ class CoreSlave(Fmi2Slave):
 
     def _check_table(self):
         """Each parameter against its table range (``Variable.allowed``), in table order:
-        the same check, in the same order, as the native core's (fmi2_core.c)."""
+        the same check, in the same order, as the native core's (native_core.c)."""
         for v in self.variables:
             if v.causality == "parameter" and v.allowed is not None:
                 v.allowed.check(v.name, self.value(v.name))

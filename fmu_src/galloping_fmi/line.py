@@ -15,7 +15,7 @@ from pythonfmu.enums import Fmi2Status
 
 from .core import CoreSlave, FmuSpec
 from .physics import galloping
-from .variables import Variable, check_order
+from .variables import ArrayVariable, Variable, check_order
 
 
 def line_variables(physics, config: dict, start_amplitude: float = 0.01) -> list[Variable]:
@@ -257,12 +257,24 @@ qualitative behaviour of the paper's Fig. 2. They are not measured data. Replace
 the r_ parameters, or fit a measured table with galloping.aero.load_coefficient_table
 (CSV with alpha or alpha_deg, C_y, C_z, C_M)."""
 
+def line_arrays(config: dict) -> tuple[ArrayVariable, ...]:
+    """The FMI 3.0 arrays of the line: its modal coordinates by direction, ``q_v[N]``,
+    ``q_w[N]``, ``q_theta[N]`` (docs/MODEL.md s.4.1: the Galerkin trial functions), over the scalar
+    outputs q_v1 .. q_vN and so on."""
+    N = int(config["n_modes"])
+    return tuple(ArrayVariable(f"q_{d}", f"Modal coordinates of the {word} sine modes 1..{N} "
+                               f"(the scalars q_{d}1 .. q_{d}{N})",
+                               tuple(f"q_{d}{k}" for k in range(1, N + 1)))
+                 for d, word in (("v", "in-plane (+y up)"), ("w", "out-of-plane (+z downwind)"),
+                                 ("theta", "torsional (radians)")))
+
+
 SPEC = FmuSpec(
     name="GallopingLine", module="line", adapter="GallopingLineAdapter",
     description=("Galloping of an iced overhead-line span: Galerkin model with coupled "
                  "in-plane, out-of-plane and torsional modes, dynamic tension and "
                  "quasi-steady aerodynamics (see documentation/index.html). Angles in radians."),
-    variables=line_variables, config_defaults={"n_modes": 2},
+    variables=line_variables, config_defaults={"n_modes": 2}, arrays=line_arrays,
     rules=lambda config: (galloping.line_rules.PARAMETER_RULES
                           + galloping.line_rules.initial_value_rules(int(config["n_modes"]))
                           + galloping.line_rules.INPUT_RULES),

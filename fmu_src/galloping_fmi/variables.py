@@ -91,6 +91,40 @@ class Variable:
                 object.__setattr__(self, "maximum", self.allowed.maximum)
 
 
+@dataclass(frozen=True)
+class ArrayVariable:
+    """An FMI 3.0 array variable over scalar variables of the table (e.g. the line's
+    ``q_v`` = [q_v1 .. q_vN]): written beside them in the FMI 3.0 FMUs (their own value
+    reference after the table's; the scalars keep theirs), absent from FMI 2.0, which has
+    no arrays. Causality, unit and kind are the elements' (they must agree:
+    :func:`array_elements`); ``description`` says what it holds."""
+
+    name: str
+    description: str
+    elements: tuple[str, ...]
+
+
+def array_elements(variables: list[Variable], array: ArrayVariable) -> list[Variable]:
+    """The table's variables that are ``array``'s elements, in order; ValueError naming the
+    array when one is missing or they differ in causality, unit, kind or variability."""
+    by_name = {v.name: v for v in variables}
+    missing = [n for n in array.elements if n not in by_name]
+    if missing or not array.elements:
+        raise ValueError(f"array {array.name!r}: elements {missing or '()'} are not variables "
+                         "of the table")
+    elements = [by_name[n] for n in array.elements]
+    first = elements[0]
+    for v in elements[1:]:
+        for attribute in ("causality", "unit", "kind", "variability"):
+            if getattr(v, attribute) != getattr(first, attribute):
+                raise ValueError(f"array {array.name!r}: element {v.name!r} has {attribute} "
+                                 f"{getattr(v, attribute)!r}, {first.name!r} has "
+                                 f"{getattr(first, attribute)!r}")
+    if array.name in by_name:
+        raise ValueError(f"array {array.name!r}: a scalar variable has that name")
+    return elements
+
+
 def check_order(variables: list[Variable], inputs, outputs) -> None:
     """The table's inputs and outputs must be the kernel's vectors, in the kernel's order
     (the adapters hand them to the model as array views): raise if they are not."""

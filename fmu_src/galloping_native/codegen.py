@@ -1,6 +1,6 @@
 """C generated from the Python contracts, so that no C file restates a rule or a message.
 
-- :func:`fmi_contract_header` (``fmi_contract.h``, for the one FMI core ``fmi2_core.c``):
+- :func:`fmi_contract_header` (``fmi_contract.h``, for the one FMI core ``native_core.c``):
   the step rules and messages of ``galloping_fmi.contract``.
 - :func:`line_contract_header` (``line_contract.h``, for ``line_model.c``): the line's
   dependent parameter rules, initial-value rules and input rules

@@ -1,5 +1,5 @@
 /*
- * native_model.h - what a model file gives the one FMI core (fmi2_core.c).
+ * native_model.h - what a model file gives the one FMI core (native_core.c).
  *
  * The core owns everything FMI: the variable values (one double per value reference,
  * Integers included; a String variable holds its table start, see NativeVariable), the
@@ -33,6 +33,16 @@ typedef struct {
     const char *text;     /* a String's start (its only value: fmi2SetString refuses any
                            * other with rule); NULL for the others */
 } NativeVariable;
+
+/* An FMI 3.0 array variable (e.g. the line's q_v[N]): its value reference (after the
+ * table's variables and the independent variable, VR_TIME) and its elements, the table's
+ * scalar variables in order; the FMI 2.0 front end has none. */
+typedef struct {
+    const char *name;
+    unsigned vr;
+    unsigned n;
+    const unsigned *elements;
+} NativeArray;
 
 /* A message buffer of the model file: the core logs it with the call's status. */
 #define NATIVE_MESSAGE_SIZE 2048

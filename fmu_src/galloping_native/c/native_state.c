@@ -1,11 +1,13 @@
 /*
- * fmi2_state.c - the FMU state of the one FMI core (fmi2_core.c): fmi2GetFMUstate,
- * fmi2SetFMUstate, fmi2FreeFMUstate and the serialisation. A state is every value, the
- * flags and the model's own state (native_model_get_state), bit-exact.
+ * native_state.c - the FMU state of the one FMI core (native_core.c), for both versions:
+ * get, set and free a state, and its serialisation (the front ends' Get/Set/FreeFMUstate,
+ * SerializedFMUstateSize, SerializeFMUstate, DeSerializeFMUstate). A state is every value,
+ * the flags and the model's own state (native_model_get_state), bit-exact; its serialised
+ * form is the same in an FMI 2.0 FMU and its FMI 3.0 twin.
  */
 #include <string.h>
 
-#include "fmi2_instance.h"
+#include "native_core.h"
 
 #define STATE_MAGIC 0x474c4e53u   /* "GLNS" */
 #define STATE_VERSION 1u
@@ -22,7 +24,7 @@ typedef struct {
     double *model_state;
 } State;
 
-/* -- FMI 2.0: FMU state -------------------------------------------------------------- */
+/* -- FMU state ---------------------------------------------------------------------- */
 static State *capture(Instance *inst) {
     State *s = (State *)calloc(1, sizeof(State));
     if (s == NULL) return NULL;
@@ -41,36 +43,34 @@ static State *capture(Instance *inst) {
     return s;
 }
 
-fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
-    Instance *inst = (Instance *)c;
+CoreStatus core_get_state(Instance *inst, const char *function, void **FMUstate) {
     State *s;
-    if (!allowed(inst, "fmi2GetFMUstate", ANY_PHASE)) return fmi2Error;
-    if (FMUstate == NULL) return fail(inst, "fmi2GetFMUstate", "NULL FMUstate pointer");
+    if (!allowed(inst, function, ANY_PHASE)) return CORE_ERROR;
+    if (FMUstate == NULL) return fail(inst, function, "NULL FMUstate pointer");
     s = (State *)*FMUstate;
     if (s != NULL && s->magic == STATE_MAGIC) {   /* overwrite a state of ours in place */
         free(s->model_state);
         free(s);
     }
     s = capture(inst);
-    if (s == NULL) return fail(inst, "fmi2GetFMUstate", "out of memory");
+    if (s == NULL) return fail(inst, function, "out of memory");
     *FMUstate = s;
-    return fmi2OK;
+    return CORE_OK;
 }
 
-fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) {
-    Instance *inst = (Instance *)c;
+CoreStatus core_set_state(Instance *inst, const char *function, void *FMUstate) {
     State *s = (State *)FMUstate;
     char error[NATIVE_MESSAGE_SIZE] = "";
-    if (!allowed(inst, "fmi2SetFMUstate", ANY_PHASE)) return fmi2Error;
+    if (!allowed(inst, function, ANY_PHASE)) return CORE_ERROR;
     if (s == NULL || s->magic != STATE_MAGIC)
-        return fail(inst, "fmi2SetFMUstate", "not an FMU state of %s", NATIVE_MODEL_IDENTIFIER);
+        return fail(inst, function, "not an FMU state of %s", NATIVE_MODEL_IDENTIFIER);
     if ((s->phase >= PHASE_STEPPING) != (inst->phase >= PHASE_STEPPING) ||
         (inst->model && native_model_state_size(inst->model) != s->model_size))
-        return fail(inst, "fmi2SetFMUstate", "a state saved in '%s' cannot be set in '%s' (the "
+        return fail(inst, function, "a state saved in '%s' cannot be set in '%s' (the "
                     "model's parameters are fixed at initialisation)", PHASE_NAME[s->phase],
                     PHASE_NAME[inst->phase]);
     if (inst->model && native_model_set_state(inst->model, s->model_state, error))
-        return fail(inst, "fmi2SetFMUstate", "%s", error);
+        return fail(inst, function, "%s", error);
     inst->phase = s->phase;
     inst->time = s->time;
     inst->last_successful_time = s->last_successful_time;
@@ -78,20 +78,19 @@ fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) {
     memcpy(inst->values, s->values, sizeof inst->values);
     memcpy(inst->was_set, s->was_set, sizeof inst->was_set);
     inst->outputs_stale = 0;
-    return fmi2OK;
+    return CORE_OK;
 }
 
-fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
+CoreStatus core_free_state(Instance *inst, const char *function, void **FMUstate) {
     State *s;
-    (void)c;
-    if (FMUstate == NULL || *FMUstate == NULL) return fmi2OK;
+    if (FMUstate == NULL || *FMUstate == NULL) return CORE_OK;
     s = (State *)*FMUstate;
-    if (s->magic != STATE_MAGIC) return fail((Instance *)c, "fmi2FreeFMUstate", "not an FMU state of this FMU");
+    if (s->magic != STATE_MAGIC) return fail(inst, function, "not an FMU state of this FMU");
     s->magic = 0;
     free(s->model_state);
     free(s);
     *FMUstate = NULL;
-    return fmi2OK;
+    return CORE_OK;
 }
 
 /* serialised: magic, version, N_VARIABLES, model size, phase, terminated (6 x uint32),
@@ -102,24 +101,26 @@ static size_t serialized_size(size_t model_size) {
            + N_VARIABLES;
 }
 
-fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size) {
+CoreStatus core_serialized_state_size(Instance *inst, const char *function, void *FMUstate,
+                                      size_t *size) {
     State *s = (State *)FMUstate;
-    if (!allowed((Instance *)c, "fmi2SerializedFMUstateSize", ANY_PHASE)) return fmi2Error;
+    if (!allowed(inst, function, ANY_PHASE)) return CORE_ERROR;
     if (s == NULL || s->magic != STATE_MAGIC || size == NULL)
-        return fail((Instance *)c, "fmi2SerializedFMUstateSize", "not an FMU state of this FMU");
+        return fail(inst, function, "not an FMU state of this FMU");
     *size = serialized_size(s->model_size);
-    return fmi2OK;
+    return CORE_OK;
 }
 
-fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte data[], size_t size) {
+CoreStatus core_serialize_state(Instance *inst, const char *function, void *FMUstate,
+                                unsigned char *data, size_t size) {
     State *s = (State *)FMUstate;
     uint32_t header[HEADER_WORDS];
     char *p = (char *)data;
-    if (!allowed((Instance *)c, "fmi2SerializeFMUstate", ANY_PHASE)) return fmi2Error;
+    if (!allowed(inst, function, ANY_PHASE)) return CORE_ERROR;
     if (s == NULL || s->magic != STATE_MAGIC)
-        return fail((Instance *)c, "fmi2SerializeFMUstate", "not an FMU state of this FMU");
+        return fail(inst, function, "not an FMU state of this FMU");
     if (data == NULL || size < serialized_size(s->model_size))
-        return fail((Instance *)c, "fmi2SerializeFMUstate", "buffer of %lu bytes: needs %lu",
+        return fail(inst, function, "buffer of %lu bytes: needs %lu",
                     (unsigned long)size, (unsigned long)serialized_size(s->model_size));
     header[0] = STATE_MAGIC;
     header[1] = STATE_VERSION;
@@ -133,31 +134,30 @@ fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byt
     memcpy(p, s->values, sizeof s->values); p += sizeof s->values;
     memcpy(p, s->model_state, s->model_size * sizeof(double)); p += s->model_size * sizeof(double);
     memcpy(p, s->was_set, sizeof s->was_set);
-    return fmi2OK;
+    return CORE_OK;
 }
 
-fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size,
-                                   fmi2FMUstate *FMUstate) {
-    Instance *inst = (Instance *)c;
+CoreStatus core_deserialize_state(Instance *inst, const char *function,
+                                  const unsigned char *serializedState, size_t size, void **FMUstate) {
     uint32_t header[HEADER_WORDS];
     const char *p = (const char *)serializedState;
     State *s;
-    if (!allowed(inst, "fmi2DeSerializeFMUstate", ANY_PHASE)) return fmi2Error;
-    if (FMUstate == NULL) return fail(inst, "fmi2DeSerializeFMUstate", "NULL FMUstate pointer");
+    if (!allowed(inst, function, ANY_PHASE)) return CORE_ERROR;
+    if (FMUstate == NULL) return fail(inst, function, "NULL FMUstate pointer");
     if (p == NULL || size < sizeof header)
-        return fail(inst, "fmi2DeSerializeFMUstate", "%lu bytes: not a serialised state of %s",
+        return fail(inst, function, "%lu bytes: not a serialised state of %s",
                     (unsigned long)size, NATIVE_MODEL_IDENTIFIER);
     memcpy(header, p, sizeof header);
     if (header[0] != STATE_MAGIC || header[1] != STATE_VERSION || header[2] != N_VARIABLES ||
         header[4] > PHASE_ERROR || size != serialized_size(header[3]))
-        return fail(inst, "fmi2DeSerializeFMUstate", "%lu bytes: not a serialised state of this "
+        return fail(inst, function, "%lu bytes: not a serialised state of this "
                     "FMU and version (%s)", (unsigned long)size, NATIVE_MODEL_IDENTIFIER);
     p += sizeof header;
     s = (State *)calloc(1, sizeof(State));
-    if (s == NULL) return fail(inst, "fmi2DeSerializeFMUstate", "out of memory");
+    if (s == NULL) return fail(inst, function, "out of memory");
     s->model_size = header[3];
     s->model_state = (double *)calloc(s->model_size ? s->model_size : 1, sizeof(double));
-    if (s->model_state == NULL) { free(s); return fail(inst, "fmi2DeSerializeFMUstate", "out of memory"); }
+    if (s->model_state == NULL) { free(s); return fail(inst, function, "out of memory"); }
     s->magic = STATE_MAGIC;
     s->phase = (Phase)header[4];
     s->terminated = (int)header[5];
@@ -167,5 +167,5 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedSta
     memcpy(s->model_state, p, s->model_size * sizeof(double)); p += s->model_size * sizeof(double);
     memcpy(s->was_set, p, sizeof s->was_set);
     *FMUstate = s;
-    return fmi2OK;
+    return CORE_OK;
 }
