@@ -12,6 +12,10 @@
     python build_fmu.py --native --fmu WindGust   # dist/WindGustNative.fmu alone
     python build_fmu.py --native --modes 4 # dist/GallopingLineNative_4modes.fmu
     python build_fmu.py --native --ssp     # the native FMUs and dist/LineWithTowersNative.ssp
+    python build_fmu.py --fmi3             # dist/GallopingLineNative_fmi3.fmu, TowerNative_fmi3.fmu,
+                                           # WindGustNative_fmi3.fmu: the native FMUs as FMI 3.0
+                                           # co-simulation FMUs (same table; needs a C compiler)
+    python build_fmu.py --fmi3 --fmu Tower --modes 4   # one of them / a mode variant
     python build_fmu.py --print-nomenclature [--fmu NAME]
     eval "$(python build_fmu.py --host-env)"   # a shell for C/C++ importers of the FMUs
 
@@ -53,6 +57,9 @@ def main(argv=None) -> int:
     parser.add_argument("--native", action="store_true",
                         help=f"build {native_files} instead: the kernel compiled ahead of time "
                              "with a C FMI layer, runs without Python (needs a C compiler now)")
+    parser.add_argument("--fmi3", action="store_true",
+                        help="build the native FMUs as FMI 3.0 co-simulation FMUs "
+                             "(<name>Native_fmi3.fmu; implies --native; docs/fmi3.md)")
     parser.add_argument("--print-nomenclature", action="store_true",
                         help="print the README's nomenclature table(s) and stop")
     parser.add_argument("--host-env", action="store_true",
@@ -65,14 +72,19 @@ def main(argv=None) -> int:
         parser.error("--spans needs --ssp")
     if args.modes is not None and args.fmu is not None and not registry.REGISTRY[args.fmu].has_modes:
         parser.error(f"--modes applies to {modal} only")
-    if args.native:
+    if args.fmi3 and args.ssp:
+        parser.error("--fmi3 with --ssp: no SSP engine here runs FMI 3.0 FMUs (libcosim 0.0.6 "
+                     "cannot load them; docs/fmi3.md); build the FMI 2.0 packages with --ssp")
+    if args.native or args.fmi3:
+        option = "--fmi3" if args.fmi3 else "--native"
         if args.print_nomenclature or (args.fmu is not None and args.fmu not in twins):
-            parser.error(f"--native builds {', '.join(e.name for e in twins.values())} "
-                         "(with --modes, --out, --ssp) only")
+            parser.error(f"{option} builds {', '.join(e.name for e in twins.values())} "
+                         "(with --modes, --out" + (")" if args.fmi3 else ", --ssp)") + " only")
         try:
             for name in [args.fmu] if args.fmu else list(twins):
                 path = galloping_build.build_native_fmu(name, args.out,
-                                                        registry.modes_of(name, args.modes))
+                                                        registry.modes_of(name, args.modes),
+                                                        fmi_version=3 if args.fmi3 else 2)
                 print(f"built {path}")
             if args.ssp:
                 from galloping_cosim import ssp

@@ -35,28 +35,39 @@ __all__ = ["FMUS", "REGISTRY", "FmuEntry", "NativeBuildError", "build", "build_a
 BUILDERS = {"pythonfmu": build_fmu, "native": build_native_fmu}
 
 
-def build(name: str, out_dir: Path | str | None = None, modes: int | None = None) -> Path:
+def build(name: str, out_dir: Path | str | None = None, modes: int | None = None,
+          fmi_version: int = 2) -> Path:
     """Build FMU ``name`` of the registry (any kind) into ``out_dir`` (default dist/);
-    ``modes``: Galerkin modes per direction of an FMU with mode variants. Returns its path."""
+    ``modes``: Galerkin modes per direction of an FMU with mode variants; ``fmi_version``
+    3: its FMI 3.0 form (native FMUs only, ``<name>_fmi3.fmu``). Returns its path."""
     e = entry(name)
+    if fmi_version != 2:
+        if e.kind != "native":
+            raise ValueError(f"FMU {name!r}: FMI {fmi_version}.0 is built for the native FMUs "
+                             f"only ({', '.join(n for n, x in REGISTRY.items() if x.kind == 'native')}; "
+                             "docs/fmi3.md says why not the pythonfmu ones)")
+        return build_native_fmu(e.twin_of, out_dir, modes, fmi_version=fmi_version)
     return BUILDERS[e.kind](e.twin_of or e.name, out_dir, modes)
 
 
-def ensure(name: str, modes: int | None = None, out_dir: Path | str | None = None) -> Path:
+def ensure(name: str, modes: int | None = None, out_dir: Path | str | None = None,
+           fmi_version: int = 2) -> Path:
     """Path of FMU ``name`` of the registry (any kind) in ``out_dir`` (default dist/),
     (re)built by :func:`build` when missing or older than the project's sources (for a
-    native FMU also its C sources, ``galloping_native/c``)."""
+    native FMU also its C sources, ``galloping_native/c``); ``fmi_version`` 3: its FMI 3.0
+    form (native FMUs only)."""
     e = entry(name)
-    if e.kind == "pythonfmu":
+    if e.kind == "pythonfmu" and fmi_version == 2:
         return ensure_fmu(name, modes, out_dir)
     import sys
 
     from .native import C_SOURCES
     from .pythonfmu import _newest_source_mtime
 
-    path = (Path(out_dir) if out_dir is not None else default_dist()) / fmu_file_name(name, modes)
+    path = ((Path(out_dir) if out_dir is not None else default_dist())
+            / e.file_name(modes, fmi_version))
     newest = max([_newest_source_mtime()] + [f.stat().st_mtime for f in C_SOURCES.iterdir()])
     if not path.is_file() or path.stat().st_mtime < newest:
         print(f"building {path} ...", file=sys.stderr, flush=True)
-        build(name, path.parent, modes)
+        build(name, path.parent, modes, fmi_version)
     return path
