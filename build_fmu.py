@@ -16,6 +16,8 @@
                                            # WindGustNative_fmi3.fmu: the native FMUs as FMI 3.0
                                            # co-simulation FMUs (same table; needs a C compiler)
     python build_fmu.py --fmi3 --fmu Tower --modes 4   # one of them / a mode variant
+    python build_fmu.py --fmi3 --ssp       # and dist/LineWithTowersNative_fmi3.ssp (its FMI 3.0
+                                           # FMUs; ecos runs it, libcosim 0.0.6 cannot)
     python build_fmu.py --print-nomenclature [--fmu NAME]
     eval "$(python build_fmu.py --host-env)"   # a shell for C/C++ importers of the FMUs
 
@@ -72,14 +74,11 @@ def main(argv=None) -> int:
         parser.error("--spans needs --ssp")
     if args.modes is not None and args.fmu is not None and not registry.REGISTRY[args.fmu].has_modes:
         parser.error(f"--modes applies to {modal} only")
-    if args.fmi3 and args.ssp:
-        parser.error("--fmi3 with --ssp: no SSP engine here runs FMI 3.0 FMUs (libcosim 0.0.6 "
-                     "cannot load them; docs/fmi3.md); build the FMI 2.0 packages with --ssp")
     if args.native or args.fmi3:
         option = "--fmi3" if args.fmi3 else "--native"
         if args.print_nomenclature or (args.fmu is not None and args.fmu not in twins):
             parser.error(f"{option} builds {', '.join(e.name for e in twins.values())} "
-                         "(with --modes, --out" + (")" if args.fmi3 else ", --ssp)") + " only")
+                         "(with --modes, --out, --ssp) only")
         try:
             for name in [args.fmu] if args.fmu else list(twins):
                 path = galloping_build.build_native_fmu(name, args.out,
@@ -89,7 +88,8 @@ def main(argv=None) -> int:
             if args.ssp:
                 from galloping_cosim import ssp
 
-                path = ssp.write_ssp(args.out, spans=args.spans, native=True)
+                path = ssp.write_ssp(args.out, spans=args.spans, native=True,
+                                     fmi_version=3 if args.fmi3 else 2)
                 print(f"built {path}")
         except (galloping_build.NativeBuildError, ValueError) as err:
             print(f"build_fmu.py: error: {err}", file=sys.stderr)

@@ -460,3 +460,41 @@ def test_build_command_line_builds_the_fmi3_fmus(tmp_path):
     assert p.returncode == 0, p.stderr
     assert p.stdout.strip() == f"built {tmp_path / 'WindGustNative_fmi3.fmu'}"
     assert read_model_description(str(tmp_path / "WindGustNative_fmi3.fmu")).fmiVersion == "3.0"
+
+
+# -- SSP -----------------------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def fmi3_package(fmu_dir, tmp_path_factory):
+    """LineWithTowersNative_fmi3.ssp and LineWithTowersNative.ssp of the default system,
+    their FMUs built into the session's folder."""
+    from galloping_cosim.ssp import write_ssp
+
+    out = tmp_path_factory.mktemp("ssp_fmi3")
+    return (write_ssp(out, fmu_dir=fmu_dir, native=True),
+            write_ssp(out, fmu_dir=fmu_dir, fmi_version=3))
+
+
+def test_the_fmi3_package_runs_in_ecos_with_the_fmi2_packages_numbers(fmi3_package):
+    from galloping_cosim.ssp import run_ssp_ecos, ssp_contents
+
+    fmi2_package, fmi3_package_path = fmi3_package
+    assert fmi3_package_path.name == "LineWithTowersNative_fmi3.ssp"
+    assert "resources/GallopingLineNative_12modes_fmi3.fmu" in zipfile.ZipFile(fmi3_package_path).namelist()
+    record = ("line.q_v1", "line.q_w1", "line.tau", "line.FA_y", "line.FB_z", "towerA.v",
+              "towerB.u", "wind.U")
+    r2 = run_ssp_ecos(fmi2_package, 5.0, 0.005, record=record)
+    r3 = run_ssp_ecos(fmi3_package_path, 5.0, 0.005, record=record)
+    _same_numbers(r2, r3)
+    assert len(r3) == 1000 and np.ptp(r3["line.tau"]) > 10.0
+
+
+@pytest.mark.parametrize("runner, engine", [("run_ssp_libcosim", "libcosim"),
+                                            ("run_ssp_fmpy", "fmpy's simulate_ssp")])
+def test_engines_that_cannot_load_fmi3_refuse_the_package_by_name(fmi3_package, runner, engine):
+    import galloping_cosim.ssp as ssp
+
+    with pytest.raises(ValueError) as err:
+        getattr(ssp, runner)(fmi3_package[1], 1.0, 0.01)
+    text = str(err.value)
+    assert text.startswith(f"LineWithTowersNative_fmi3.ssp: {engine}")
+    assert "resources/TowerNative_fmi3.fmu" in text and "run_ssp_ecos" in text

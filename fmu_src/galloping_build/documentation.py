@@ -57,6 +57,30 @@ instance starts in about a millisecond (the pythonfmu FMU: 1 to 5 s)."""
 
 NATIVE_BUILT_WITH = "compiled from the package's kernel (numba ahead of time) with a C FMI layer"
 
+NATIVE_FMI3_STATUS_NOTE = """This is the native build as an FMI 3.0 co-simulation FMU: the same shared library
+code (the package's kernel compiled ahead of time, the one C FMI core) as its FMI 2.0
+twin {twin}Native.fmu behind the FMI 3.0 entry points; it needs no Python and gives the
+twin's numbers to the last bit. Statuses: an invalid parameter makes
+fmi3ExitInitializationMode return fmi3Error with a message naming the variable, its value
+and the allowed range (fmi3Reset starts over); a step the model refuses (the line: an
+input out of its range, a diverging state, more than 1e7 RK4 sub-steps) makes fmi3DoStep
+return fmi3Discard with the reason, terminateSimulation true and lastSuccessfulTime the
+last good communication point, where the state stays (a later step, fmi3SetFMUState or
+fmi3Reset may go on from it); a call the standard does not allow (wrong order, a step not
+starting at the current time or not > 0, setting an output, the independent variable or a
+parameter after initialisation, a String parameter other than its default, nValues that
+does not match the arrays) returns fmi3Error and changes nothing. No event mode, clocks,
+configuration mode, intermediate update or derivatives: these calls return fmi3Error with
+the reason. Messages of status warning, discard and error always reach the importer's
+logger."""
+
+NATIVE_FMI3_HOST_NOTE = """binaries/x86_64-linux/{name}.so needs only the C library and libm (ldd shows no
+libpython): load it from any FMI 3.0 co-simulation importer (fmpy, fmusim, ecos, a C or
+C++ master) with no Python environment. Besides the scalars of the FMI 2.0 twin (same
+names and value references) it has the independent variable time (value reference =
+the number of scalars), the arrays {arrays}, and terminalsAndIcons/terminalsAndIcons.xml
+{terminals}."""
+
 def _fmt(v: Variable) -> str:
     if v.start is None:
         return ""
@@ -98,9 +122,11 @@ def _rules_html(rules) -> str:
 
 def documentation_html(spec, variables: list[Variable], version: str, config: dict,
                        title: str | None = None, status_note: str = STATUS_NOTE,
-                       host_note: str | None = None, built_with: str = "built with pythonfmu") -> str:
+                       host_note: str | None = None, built_with: str = "built with pythonfmu",
+                       fmi_version: int = 2) -> str:
     """documentation/index.html of one FMU (spec: its ``core.FmuSpec``); the native build
-    (:mod:`galloping_build.native`) gives its own title, status and host notes."""
+    (:mod:`galloping_build.native`) gives its own title, status and host notes and its
+    version of the standard (``fmi_version`` 2 or 3)."""
     esc = html.escape
     title = title or spec.name
     host_note = C_HOST_NOTE.format(name=spec.name) if host_note is None else host_note
@@ -117,7 +143,7 @@ def documentation_html(spec, variables: list[Variable], version: str, config: di
 <style>body{{font-family:sans-serif;max-width:60em;margin:2em auto}}td,th{{border-bottom:1px solid #ccc;padding:2px 6px;text-align:left}}pre{{background:#f4f4f4;padding:1em;overflow-x:auto;white-space:pre-wrap}}</style>
 </head><body>
 <h1>{esc(title)}, version {esc(version)}{esc(variant)}</h1>
-<p>{esc(spec.description)} FMI 2.0 co-simulation, {esc(built_with)} by the galloping-line
+<p>{esc(spec.description)} FMI {fmi_version}.0 co-simulation, {esc(built_with)} by the galloping-line
 project. <b>All angles are radians</b>; every Real carries its SI unit.</p>
 {sections}
 <h2>Errors and statuses</h2><pre>{esc(status_note)}</pre>

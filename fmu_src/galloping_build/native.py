@@ -360,11 +360,21 @@ def build_native_fmu(name: str = "GallopingLine", out_dir: Path | str | None = N
         if warnings.strip():
             print(f"C compiler warnings for {identifier}:\n{warnings}", file=sys.stderr)
         xml = model_description_xml(spec, variables, arrays, identifier, guid, fmi_version)
+        if fmi_version == 3:
+            status = documentation.NATIVE_FMI3_STATUS_NOTE.format(twin=twin.twin_of)
+            plugs = fmi3.terminals(twin.twin_of)
+            host = documentation.NATIVE_FMI3_HOST_NOTE.format(
+                name=identifier,
+                arrays=", ".join(f"{a.name}[{len(a.elements)}]" for a in arrays) or "(none)",
+                terminals=("with the terminals " + ", ".join(t[0] for t in plugs)
+                           + " (plug: a line's support_A into a tower's span_side2, support_B "
+                           "into span_side1)") if plugs else "(none: no terminals)")
+        else:
+            status = documentation.NATIVE_STATUS_NOTE.format(twin=twin.twin_of)
+            host = documentation.NATIVE_HOST_NOTE.format(name=identifier)
         doc = documentation.documentation_html(
-            spec, variables, galloping.__version__, config, title=identifier,
-            status_note=documentation.NATIVE_STATUS_NOTE.format(twin=twin.twin_of),
-            host_note=documentation.NATIVE_HOST_NOTE.format(name=identifier),
-            built_with=documentation.NATIVE_BUILT_WITH)
+            spec, variables, galloping.__version__, config, title=identifier, status_note=status,
+            host_note=host, built_with=documentation.NATIVE_BUILT_WITH, fmi_version=fmi_version)
         terminals = fmi3.terminals_and_icons(twin.twin_of) if fmi_version == 3 else None
         partial = target.with_name(target.name + ".part")
         with zipfile.ZipFile(partial, "w", compression=zipfile.ZIP_DEFLATED) as fmu:

@@ -74,7 +74,8 @@ class SystemDescription:
     :data:`galloping_build.FMUS`); ``parameters``: instance -> {FMU variable name:
     value} (every parameter of the FMU, plus inputs that must not keep their start value);
     ``connections``: ``"src.var -> dst.var"`` strings, each input fed at most once;
-    ``line_modes``: modes per direction of the GallopingLine components (its FMU variant).
+    ``line_modes``: modes per direction of the GallopingLine components (its FMU variant);
+    ``fmi_version``: 2, or 3 for the FMI 3.0 forms of the native FMUs (:meth:`fmi3`).
     """
 
     name: str
@@ -86,6 +87,7 @@ class SystemDescription:
     stop_time: float = 600.0
     step: float = 0.01
     notes: dict[str, str] = field(default_factory=dict)
+    fmi_version: int = 2
 
     def connection_pairs(self) -> list[tuple[str, str, str, str]]:
         """``(src, src_var, dst, dst_var)`` per connection."""
@@ -107,7 +109,11 @@ class SystemDescription:
     def fmu_file_name(self, model: str) -> str:
         from galloping_build.registry import fmu_file_name
 
-        return fmu_file_name(model, self.modes_of(model))
+        from galloping_build.registry import entry
+
+        if self.fmi_version == 2:
+            return fmu_file_name(model, self.modes_of(model))
+        return entry(model).file_name(self.modes_of(model), self.fmi_version)
 
     def models(self) -> list[str]:
         """The FMU models used, each once, in first-use order."""
@@ -122,7 +128,8 @@ class SystemDescription:
         from galloping_build import ensure as ensure_built
 
         if ensure:
-            built = {m: ensure_built(m, self.modes_of(m), out_dir=fmu_dir) for m in self.models()}
+            built = {m: ensure_built(m, self.modes_of(m), out_dir=fmu_dir,
+                                     fmi_version=self.fmi_version) for m in self.models()}
         else:
             folder = Path(fmu_dir) if fmu_dir is not None else default_dist()
             built = {m: folder / self.fmu_file_name(m) for m in self.models()}
@@ -187,6 +194,16 @@ class SystemDescription:
                                    components={k: twins[m] for k, m in self.components.items()},
                                    parameters={k: dict(v) for k, v in self.parameters.items()},
                                    connections=list(self.connections), notes=dict(self.notes))
+
+    def fmi3(self) -> "SystemDescription":
+        """The same system on the FMI 3.0 forms of the native FMUs
+        (``GallopingLineNative_fmi3.fmu`` ...; docs/fmi3.md): the same variables, value
+        references, parameters and connections, so the same results; named
+        ``LineWithTowersNative_fmi3`` / ``LineSectionNative_{N}spans_fmi3``."""
+        if self.fmi_version == 3:
+            return self
+        native = self.native()
+        return dataclasses.replace(native, name=native.name + "_fmi3", fmi_version=3)
 
     def is_native(self) -> bool:
         """True when every component is a native FMU (galloping_build.registry)."""

@@ -11,6 +11,7 @@ import os
 import sys
 import tempfile
 from contextlib import contextmanager
+from pathlib import Path
 from typing import Sequence
 
 import numpy as np
@@ -64,3 +65,31 @@ def _captured_output():
 
 
 __all__ = ["SspRunError"]
+
+
+def fmi_versions(ssp_path: Path | str) -> dict[str, str]:
+    """The FMUs of an SSP package (their path in it) -> the ``fmiVersion`` of each one's
+    modelDescription.xml ("2.0", "3.0")."""
+    import io
+    import zipfile
+    from xml.etree import ElementTree as ET
+
+    versions = {}
+    with zipfile.ZipFile(ssp_path) as package:
+        for name in package.namelist():
+            if name.endswith(".fmu"):
+                with zipfile.ZipFile(io.BytesIO(package.read(name))) as fmu:
+                    root = ET.fromstring(fmu.read("modelDescription.xml"))
+                versions[name] = root.get("fmiVersion")
+    return versions
+
+
+def refuse_fmi3(ssp_path: Path, engine: str) -> None:
+    """ValueError naming the FMI 3.0 FMUs of a package, for an engine that runs FMI 1.0 and
+    2.0 only (libcosimpy 0.0.6 crashes loading one; fmpy 0.3.32's simulate_ssp makes every
+    component an FMI 2.0 slave)."""
+    fmi3 = [name for name, version in fmi_versions(ssp_path).items() if version != "2.0"]
+    if fmi3:
+        raise ValueError(f"{Path(ssp_path).name}: {engine} cannot run FMI 3.0 FMUs "
+                         f"({', '.join(sorted(fmi3))}): run the package with run_ssp_ecos, or "
+                         "write the FMI 2.0 package (docs/fmi3.md)")

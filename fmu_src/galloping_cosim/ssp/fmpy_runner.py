@@ -18,7 +18,7 @@ import numpy as np
 
 from ..fmpy_workarounds.ssp_steps import step_end_times, stop_time_for
 from ..fmpy_workarounds.step_reporter import located_failures
-from .common import SspRunError, _structured
+from .common import SspRunError, _structured, refuse_fmi3
 
 FMPY_DIFFERENCES = """fmpy.ssp.simulate_ssp (fmpy 0.3.32) is a fixed-step Jacobi master, but not the same
 Jacobi master as libcosim's or the project's:
@@ -110,6 +110,7 @@ def run_ssp_fmpy(ssp_path: Path | str, stop_time: float, step: float,
     """
     from fmpy.ssp.simulation import simulate_ssp
 
+    refuse_fmi3(Path(ssp_path), "fmpy's simulate_ssp (0.3.32: FMI 2.0 slaves only)")
     parameter_set = fmpy_parameter_set(ssp_path)
     n_steps = int(round(float(stop_time) / float(step)))
     if n_steps < 1 or abs(n_steps * float(step) - float(stop_time)) > 1e-9 * float(stop_time):

@@ -23,7 +23,7 @@ from typing import Sequence
 
 import numpy as np
 
-from .common import SspRunError, _captured_output, _structured
+from .common import SspRunError, _captured_output, _structured, refuse_fmi3
 
 #: Nanoseconds per second: libcosim's times and steps are integers in nanoseconds.
 _NS = 1_000_000_000
@@ -104,6 +104,7 @@ def run_ssp_libcosim(ssp_path: Path | str, stop_time: float, step: float,
         raise FileNotFoundError(ssp_path)
     _to_ns(step, "step")
     _to_ns(stop_time, "stop_time")
+    refuse_fmi3(ssp_path, "libcosim (libcosimpy 0.0.6, whose FMI Library reads FMI 1.0 and 2.0)")
     for name in record:
         if not name.partition(".")[2]:
             raise ValueError(f"record {name!r}: expected 'component.variable'")

@@ -182,6 +182,8 @@ def _system_text(d: SystemDescription) -> str:
         f"tower0..tower{d.spans}" if d.spans_named() else "one span between towers towerA and towerB"
     line = next(m for m in d.models() if m.startswith("GallopingLine"))
     kind = ", native FMUs (no Python in the host)" if d.is_native() else ""
+    if d.fmi_version == 3:
+        kind += ", FMI 3.0 (ecos runs it; libcosim 0.0.6 cannot load FMI 3.0)"
     return (f"Galloping iced conductor: {spans}, one wind source 'wind' for every span "
             f"(galloping_cosim.ssp; {line} with {d.line_modes} modes per direction{kind})")
 
@@ -190,7 +192,8 @@ def write_ssp(out_dir: Path | str | None = None, spans: int | None = None, wind_
               line_parameters=None, tower_parameters=None, stop_time: float = 600.0,
               step: float = 0.005, *, line_start=None, fmu_dir: Path | str | None = None,
               ensure: bool = True, description: SystemDescription | None = None,
-              native: bool = False, reaction_band_hz: float | str | None = "towers") -> Path:
+              native: bool = False, reaction_band_hz: float | str | None = "towers",
+              fmi_version: int = 2) -> Path:
     """Write the SSP package of :func:`system_description` (same arguments) and return its
     path: ``out_dir/LineWithTowers.ssp`` (spans None) or ``out_dir/LineSection_{N}spans.ssp``;
     ``out_dir`` defaults to :func:`galloping_build.default_dist`.
@@ -204,7 +207,10 @@ def write_ssp(out_dir: Path | str | None = None, spans: int | None = None, wind_
     importer's process. ``reaction_band_hz`` as :func:`system_description`'s: by default
     ("towers") the package carries the line variant that resolves the support reactions
     in the towers' band, ``resources/GallopingLine_12modes.fmu`` for the default span
-    and towers (docs/MODEL.md s.7.3), built by ``ensure`` like the others.
+    and towers (docs/MODEL.md s.7.3), built by ``ensure`` like the others. ``fmi_version``
+    3: the system on the FMI 3.0 forms of the native FMUs (:meth:`SystemDescription.fmi3`,
+    ``LineWithTowersNative_fmi3.ssp``), which ecos runs (:func:`run_ssp_ecos`) and libcosim
+    0.0.6 cannot load (docs/fmi3.md).
     """
     from galloping_build.registry import default_dist, variable_table
 
@@ -214,7 +220,11 @@ def write_ssp(out_dir: Path | str | None = None, spans: int | None = None, wind_
         description = system_description(spans, wind_parameters, line_parameters,
                                          tower_parameters, line_start, stop_time, step,
                                          reaction_band_hz=reaction_band_hz)
-    if native:
+    if fmi_version not in (2, 3):
+        raise ValueError(f"fmi_version = {fmi_version!r}: must be 2 or 3")
+    if fmi_version == 3:
+        description = description.fmi3()
+    elif native:
         description = description.native()
     paths = description.fmu_paths(fmu_dir if fmu_dir is not None else out_dir, ensure)
     by_model = {m: paths[next(i for i, mm in description.components.items() if mm == m)]
