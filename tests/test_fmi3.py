@@ -125,11 +125,13 @@ def _same_numbers(r2, r3):
 
 @pytest.mark.parametrize("name", NAMES)
 def test_default_run_equals_the_fmi2_twin_to_the_last_bit(fmi3_fmus, fmi2_fmus, name):
-    stop = 600.0 if name != "GallopingLine" else 120.0   # the line's default run is 600 s: 120 s suffice here
+    """The default experiment (600 s at 0.01 s; the wind also with turbulence and a gust)."""
     start_values = {"turbulence_intensity": 0.15, "gust_amplitude": 4.0} if name == "WindGust" else {}
-    r2 = simulate_fmu(str(fmi2_fmus[name]), stop_time=stop, start_values=start_values)
-    r3 = simulate_fmu(str(fmi3_fmus[name]), stop_time=stop, start_values=start_values,
+    step = float(read_model_description(str(fmi3_fmus[name])).defaultExperiment.stepSize)
+    r2 = simulate_fmu(str(fmi2_fmus[name]), start_values=start_values, output_interval=step)
+    r3 = simulate_fmu(str(fmi3_fmus[name]), start_values=start_values, output_interval=step,
                       output=list(r2.dtype.names[1:]))
+    assert r3["time"][-1] == 600.0 and len(r3) == 60001
     _same_numbers(r2, r3)
     assert np.ptp(r2[r2.dtype.names[1]]) > 0 or name == "Tower"   # something happens
 
@@ -454,6 +456,7 @@ def test_plugging_line_terminals_into_tower_terminals_makes_the_systems_connecti
     assert plugged == system
 
 
+@pytest.mark.slow
 def test_build_command_line_builds_the_fmi3_fmus(tmp_path):
     p = subprocess.run([sys.executable, str(ROOT / "build_fmu.py"), "--fmi3", "--fmu", "WindGust",
                         "--out", str(tmp_path)], capture_output=True, text=True, timeout=600)
@@ -474,6 +477,7 @@ def fmi3_package(fmu_dir, tmp_path_factory):
             write_ssp(out, fmu_dir=fmu_dir, fmi_version=3))
 
 
+@pytest.mark.slow
 def test_the_fmi3_package_runs_in_ecos_with_the_fmi2_packages_numbers(fmi3_package):
     from galloping_cosim.ssp import run_ssp_ecos, ssp_contents
 
@@ -488,6 +492,7 @@ def test_the_fmi3_package_runs_in_ecos_with_the_fmi2_packages_numbers(fmi3_packa
     assert len(r3) == 1000 and np.ptp(r3["line.tau"]) > 10.0
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("runner, engine", [("run_ssp_libcosim", "libcosim"),
                                             ("run_ssp_fmpy", "fmpy's simulate_ssp")])
 def test_engines_that_cannot_load_fmi3_refuse_the_package_by_name(fmi3_package, runner, engine):

@@ -87,7 +87,9 @@ def fmi_versions(ssp_path: Path | str) -> dict[str, str]:
 def refuse_fmi3(ssp_path: Path, engine: str) -> None:
     """ValueError naming the FMI 3.0 FMUs of a package, for an engine that runs FMI 1.0 and
     2.0 only (libcosimpy 0.0.6 crashes loading one; fmpy 0.3.32's simulate_ssp makes every
-    component an FMI 2.0 slave)."""
+    component an FMI 2.0 slave). A path that is not a file passes (the engine reports it)."""
+    if not Path(ssp_path).is_file():
+        return
     fmi3 = [name for name, version in fmi_versions(ssp_path).items() if version != "2.0"]
     if fmi3:
         raise ValueError(f"{Path(ssp_path).name}: {engine} cannot run FMI 3.0 FMUs "
