@@ -53,113 +53,21 @@
  * host frees every state and instance, terminates, dlcloses each library and returns
  * normally on every path after loading.
  *
- * The FMI 3.0 types below are written from the FMI 3.0 standard (the few needed here:
- * chapter 2, common concepts, and chapter 4, co-simulation); no header is copied.
- * Build: gcc -std=c99 -O1 -o fmu3_host fmu3_host.c -ldl
+ * Files: this one (command line, running), fmu3_model_description.c (the scan of
+ * modelDescription.xml) and fmu3_host.h (what they share: the FMI 3.0 types, written from
+ * the FMI 3.0 standard, the few needed here from chapter 2, common concepts, and chapter 4,
+ * co-simulation; no header is copied; and the host's data).
+ * Build: gcc -std=c99 -O1 -o fmu3_host fmu3_host.c fmu3_model_description.c -ldl
  */
 #define _XOPEN_SOURCE 700
 #include <dlfcn.h>
 #include <errno.h>
 #include <math.h>
-#include <stdbool.h>
-#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
-/* ---- FMI 3.0 types (FMI 3.0 standard, chapters 2 and 4) ------------------------------ */
-typedef void *fmi3Instance;
-typedef void *fmi3InstanceEnvironment;
-typedef void *fmi3FMUState;
-typedef uint32_t fmi3ValueReference;
-typedef double fmi3Float64;
-typedef bool fmi3Boolean;
-typedef uint8_t fmi3Byte;
-typedef const char *fmi3String;
-
-typedef enum { fmi3OK = 0, fmi3Warning = 1, fmi3Discard = 2, fmi3Error = 3, fmi3Fatal = 4 } fmi3Status;
-
-typedef void (*fmi3LogMessageCallback)(fmi3InstanceEnvironment, fmi3Status, fmi3String, fmi3String);
-typedef void (*fmi3IntermediateUpdateCallback)(fmi3InstanceEnvironment, fmi3Float64, fmi3Boolean,
-                                               fmi3Boolean, fmi3Boolean, fmi3Boolean, fmi3Boolean *,
-                                               fmi3Float64 *);
-
-typedef const char *(*fmi3GetVersionTYPE)(void);
-typedef fmi3Instance (*fmi3InstantiateCoSimulationTYPE)(fmi3String, fmi3String, fmi3String, fmi3Boolean,
-                                                        fmi3Boolean, fmi3Boolean, fmi3Boolean,
-                                                        const fmi3ValueReference[], size_t,
-                                                        fmi3InstanceEnvironment, fmi3LogMessageCallback,
-                                                        fmi3IntermediateUpdateCallback);
-typedef fmi3Status (*fmi3EnterInitializationModeTYPE)(fmi3Instance, fmi3Boolean, fmi3Float64, fmi3Float64,
-                                                      fmi3Boolean, fmi3Float64);
-typedef fmi3Status (*fmi3InstanceOnlyTYPE)(fmi3Instance);
-typedef fmi3Status (*fmi3DoStepTYPE)(fmi3Instance, fmi3Float64, fmi3Float64, fmi3Boolean, fmi3Boolean *,
-                                     fmi3Boolean *, fmi3Boolean *, fmi3Float64 *);
-typedef fmi3Status (*fmi3GetFloat64TYPE)(fmi3Instance, const fmi3ValueReference[], size_t, fmi3Float64[],
-                                         size_t);
-typedef fmi3Status (*fmi3SetFloat64TYPE)(fmi3Instance, const fmi3ValueReference[], size_t,
-                                         const fmi3Float64[], size_t);
-typedef void (*fmi3FreeInstanceTYPE)(fmi3Instance);
-typedef fmi3Status (*fmi3GetFMUStateTYPE)(fmi3Instance, fmi3FMUState *);
-typedef fmi3Status (*fmi3SetFMUStateTYPE)(fmi3Instance, fmi3FMUState);
-typedef fmi3Status (*fmi3FreeFMUStateTYPE)(fmi3Instance, fmi3FMUState *);
-typedef fmi3Status (*fmi3SerializedFMUStateSizeTYPE)(fmi3Instance, fmi3FMUState, size_t *);
-typedef fmi3Status (*fmi3SerializeFMUStateTYPE)(fmi3Instance, fmi3FMUState, fmi3Byte[], size_t);
-typedef fmi3Status (*fmi3DeserializeFMUStateTYPE)(fmi3Instance, const fmi3Byte[], size_t, fmi3FMUState *);
-
-/* ---- host data ------------------------------------------------------------------------ */
-
-#define MAX_INSTANCES 8
-#define MAX_FMUS 16
-#define MAX_VARS 64
-#define MAX_VALUES 1024 /* --get and --get-array values of one FMU together */
-
-typedef struct {
-    fmi3ValueReference vr;
-    char *name;                   /* as read from the XML (owned) */
-    size_t n;                     /* values: 1 for a scalar, the array's size */
-    int array;                    /* --get-array */
-    double values[MAX_INSTANCES]; /* --set only: one per instance */
-    int n_values;
-} Var;
-
-typedef struct {
-    char *dir;             /* absolute path (owned) */
-    char *xml;             /* modelDescription.xml (owned) */
-    char *id, *token;      /* modelIdentifier, instantiationToken (owned) */
-    char *so_path, *resource_path;
-    void *lib;
-    Var sets[MAX_VARS], gets[MAX_VARS];
-    int n_sets, n_gets;
-    size_t n_get_values;   /* sum of gets[].n */
-    fmi3Instance c[MAX_INSTANCES];
-    char *names[MAX_INSTANCES];
-    int initialized[MAX_INSTANCES];
-    int broken[MAX_INSTANCES]; /* an fmi3 call returned fmi3Error or fmi3Fatal */
-
-    fmi3GetVersionTYPE get_version;
-    fmi3InstantiateCoSimulationTYPE instantiate;
-    fmi3EnterInitializationModeTYPE enter_init;
-    fmi3InstanceOnlyTYPE exit_init, terminate;
-    fmi3DoStepTYPE do_step;
-    fmi3GetFloat64TYPE get_float64;
-    fmi3SetFloat64TYPE set_float64;
-    fmi3FreeInstanceTYPE free_instance;
-    fmi3GetFMUStateTYPE get_state;
-    fmi3SetFMUStateTYPE set_state;
-    fmi3FreeFMUStateTYPE free_state;
-    fmi3SerializedFMUStateSizeTYPE serialized_size;
-    fmi3SerializeFMUStateTYPE serialize;
-    fmi3DeserializeFMUStateTYPE deserialize;
-} Fmu;
-
-typedef struct {
-    Fmu fmus[MAX_FMUS];
-    int n_fmus;
-    long n_steps, state_at, rerun;
-    double h;
-    int instances, logging_on, lazy;
-} Run;
+#include "fmu3_host.h"
 
 /* ---- small helpers -------------------------------------------------------------------- */
 
@@ -180,15 +88,6 @@ static void logger(fmi3InstanceEnvironment env, fmi3Status status, fmi3String ca
 {
     fprintf(stderr, "[%s] %s %s: %s\n", env ? (const char *)env : "?", status_name(status),
             category ? category : "", message ? message : "");
-}
-
-static char *dup_string(const char *s, size_t n)
-{
-    char *d = malloc(n + 1);
-    if (d == NULL) { fprintf(stderr, "fmu3_host: out of memory\n"); exit(1); }
-    memcpy(d, s, n);
-    d[n] = '\0';
-    return d;
 }
 
 /* Resolve one fmi3 function; report a missing one when required. */
@@ -213,166 +112,6 @@ static int check(const char *instance, const char *call, fmi3Status s)
     return 1;
 }
 
-static char *read_file(const char *path)
-{
-    FILE *f = fopen(path, "rb");
-    long n;
-    char *text;
-    if (f == NULL) return NULL;
-    if (fseek(f, 0, SEEK_END) != 0 || (n = ftell(f)) < 0 || fseek(f, 0, SEEK_SET) != 0) {
-        fclose(f);
-        return NULL;
-    }
-    text = malloc((size_t)n + 1);
-    if (text == NULL || fread(text, 1, (size_t)n, f) != (size_t)n) {
-        free(text);
-        fclose(f);
-        return NULL;
-    }
-    text[n] = '\0';
-    fclose(f);
-    return text;
-}
-
-/* ---- modelDescription.xml: a plain scan of start tags and their attributes ----------- */
-
-static int is_space(char c) { return c == ' ' || c == '\t' || c == '\n' || c == '\r'; }
-
-/* The '>' that ends the start tag at `tag` (quotes respected), or NULL; *empty: "/>". */
-static const char *tag_end(const char *tag, int *empty)
-{
-    const char *p = tag + 1;
-    while (*p && *p != '>') {
-        if (*p == '"' || *p == '\'') {
-            p = strchr(p + 1, *p);
-            if (p == NULL) return NULL;
-        }
-        p++;
-    }
-    if (*p != '>') return NULL;
-    if (empty) *empty = p[-1] == '/';
-    return p;
-}
-
-/* The value of attribute `attr` of the start tag at `tag` (which begins with '<'), read
- * attribute by attribute (so that text inside another attribute's value cannot match);
- * NULL when absent. No entities are decoded (names and tokens here have none). */
-static char *tag_attribute(const char *tag, const char *attr)
-{
-    const char *p = tag + 1;
-    size_t n = strlen(attr);
-    while (*p && !is_space(*p) && *p != '>' && *p != '/') p++; /* the element's name */
-    for (;;) {
-        const char *name, *close;
-        size_t len;
-        char quote;
-        while (is_space(*p)) p++;
-        if (*p == '\0' || *p == '>' || *p == '/') return NULL;
-        name = p;
-        while (*p && !is_space(*p) && *p != '=' && *p != '>' && *p != '/') p++;
-        len = (size_t)(p - name);
-        while (is_space(*p)) p++;
-        if (*p != '=') return NULL;
-        p++;
-        while (is_space(*p)) p++;
-        quote = *p;
-        if (quote != '"' && quote != '\'') return NULL;
-        close = strchr(p + 1, quote);
-        if (close == NULL) return NULL;
-        if (len == n && strncmp(name, attr, n) == 0) return dup_string(p + 1, (size_t)(close - p - 1));
-        p = close + 1;
-    }
-}
-
-/* The first start tag named `name` ("<name" followed by white space, '>' or '/') from xml. */
-static const char *find_tag(const char *xml, const char *name)
-{
-    size_t n = strlen(name);
-    const char *p = xml;
-    while ((p = strchr(p, '<')) != NULL) {
-        if (strncmp(p + 1, name, n) == 0 && strchr(" \t\r\n/>", p[1 + n]) != NULL) return p;
-        p++;
-    }
-    return NULL;
-}
-
-/* The size of the array variable whose start tag ends at `end` (unless empty, "/>"):
- * the product of its <Dimension start="N"/> children; 0 for a scalar, (size_t)-1 when a
- * dimension has no fixed start (a structural parameter: not supported here). */
-static size_t array_size(const char *end, int empty)
-{
-    const char *close, *p = end;
-    size_t size = 1;
-    int dims = 0;
-    if (empty) return 0;
-    close = strstr(end, "</");
-    while ((p = find_tag(p, "Dimension")) != NULL && close != NULL && p < close) {
-        char *start = tag_attribute(p, "start");
-        unsigned long n;
-        char *rest;
-        if (start == NULL) return (size_t)-1;
-        errno = 0;
-        n = strtoul(start, &rest, 10);
-        if (errno || *rest || rest == start) { free(start); return (size_t)-1; }
-        free(start);
-        size *= (size_t)n;
-        dims++;
-        p++;
-    }
-    return dims ? size : 0;
-}
-
-/* Look a Float64 up by name in <ModelVariables>: a scalar (want_array 0) or an array
- * (want_array 1), filling v->vr, v->name and v->n. Returns 0 on success. */
-static int lookup_variable(const Fmu *fmu, const char *token, int want_array, Var *v)
-{
-    const char *p = find_tag(fmu->xml, "ModelVariables");
-    const char *stop = p ? strstr(p, "</ModelVariables>") : NULL;
-    if (p == NULL || stop == NULL) {
-        fprintf(stderr, "fmu3_host: %s: modelDescription.xml has no <ModelVariables>\n", fmu->id);
-        return 1;
-    }
-    for (p++; (p = strchr(p, '<')) != NULL && p < stop; p++) {
-        char *vname, *vref;
-        const char *end;
-        int empty = 0;
-        size_t kind_len, size;
-        if (p[1] == '/' || p[1] == '!' || p[1] == '?') continue;
-        vname = tag_attribute(p, "name");
-        if (vname == NULL || strcmp(vname, token) != 0) { free(vname); continue; }
-        vref = tag_attribute(p, "valueReference");
-        end = tag_end(p, &empty);
-        kind_len = strcspn(p + 1, " \t\r\n/>");
-        if (vref == NULL || end == NULL) {
-            fprintf(stderr, "fmu3_host: %s: variable '%s': no valueReference\n", fmu->id, vname);
-            free(vname); free(vref);
-            return 1;
-        }
-        if (kind_len != 7 || strncmp(p + 1, "Float64", 7) != 0) {
-            fprintf(stderr, "fmu3_host: %s: variable '%s' is a <%.*s>, not a <Float64> (only Float64 is "
-                    "supported)\n", fmu->id, vname, (int)kind_len, p + 1);
-            free(vname); free(vref);
-            return 1;
-        }
-        size = array_size(end, empty);
-        if (size == (size_t)-1 || (want_array && size == 0) || (!want_array && size != 0)) {
-            fprintf(stderr, "fmu3_host: %s: variable '%s' %s\n", fmu->id, vname,
-                    size == (size_t)-1 ? "has a dimension without a fixed start (not supported)"
-                    : want_array ? "is a scalar: use --get" : "is an array: use --get-array");
-            free(vname); free(vref);
-            return 1;
-        }
-        v->vr = (fmi3ValueReference)strtoul(vref, NULL, 10);
-        v->name = vname;
-        v->n = want_array ? size : 1;
-        v->array = want_array;
-        free(vref);
-        return 0;
-    }
-    fprintf(stderr, "fmu3_host: %s: no variable '%s' in modelDescription.xml\n", fmu->id, token);
-    return 1;
-}
-
 /* ---- command line --------------------------------------------------------------------- */
 
 static int parse_long(const char *text, long *value, const char *what)
@@ -393,37 +132,6 @@ static int parse_double(const char *text, double *value, const char *what)
     return 0;
 }
 
-static int open_fmu_dir(Fmu *fmu, const char *dir_arg)
-{
-    char *path, *version;
-    const char *tag;
-    fmu->dir = realpath(dir_arg, NULL);
-    if (fmu->dir == NULL) { fprintf(stderr, "fmu3_host: no such directory '%s'\n", dir_arg); return 1; }
-    path = malloc(strlen(fmu->dir) + sizeof("/modelDescription.xml"));
-    if (path == NULL) return 1;
-    sprintf(path, "%s/modelDescription.xml", fmu->dir);
-    fmu->xml = read_file(path);
-    if (fmu->xml == NULL) { fprintf(stderr, "fmu3_host: cannot read %s\n", path); free(path); return 1; }
-    free(path);
-    tag = find_tag(fmu->xml, "fmiModelDescription");
-    version = tag ? tag_attribute(tag, "fmiVersion") : NULL;
-    if (version == NULL || strncmp(version, "3.", 2) != 0) {
-        fprintf(stderr, "fmu3_host: %s/modelDescription.xml: fmiVersion '%s' is not 3.x\n", fmu->dir,
-                version ? version : "(none)");
-        free(version);
-        return 1;
-    }
-    free(version);
-    fmu->token = tag_attribute(tag, "instantiationToken");
-    tag = find_tag(fmu->xml, "CoSimulation");
-    fmu->id = tag ? tag_attribute(tag, "modelIdentifier") : NULL;
-    if (fmu->token == NULL || fmu->id == NULL) {
-        fprintf(stderr, "fmu3_host: %s/modelDescription.xml: no instantiationToken or no CoSimulation "
-                "modelIdentifier\n", fmu->dir);
-        return 1;
-    }
-    return 0;
-}
 
 static int add_get(Fmu *fmu, const char *token, int array)
 {
