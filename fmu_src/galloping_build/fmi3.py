@@ -32,8 +32,10 @@ from xml.etree import ElementTree as ET
 
 import galloping
 from galloping_fmi.coupling import AXES, FORCES, PREDICTION, SIDE_OF_END, TOWER_TO_LINE
-from galloping_fmi.variables import (DEPENDENCY_KIND, DISPLAY_UNITS, UNITS, array_elements,
+from galloping_fmi.variables import (DEPENDENCY_KIND, DISPLAY_UNITS, array_elements,
                                      dependency_indices)
+
+from .model_description import unit_definitions
 
 #: FMI 2.0 kinds of the table -> FMI 3.0 element names.
 TYPE = {"Real": "Float64", "Integer": "Int32", "String": "String", "Boolean": "Boolean"}
@@ -81,14 +83,7 @@ def model_description(spec, variables, arrays, identifier: str, token: str,
         "providesIntermediateUpdate": "false", "mightReturnEarlyFromDoStep": "false",
         "canReturnEarlyAfterIntermediateUpdate": "false", "hasEventMode": "false",
         "providesEvaluateDiscreteStates": "false"})
-    used = sorted({v.unit for v in variables if v.unit} | {"s"})
-    units = ET.SubElement(root, "UnitDefinitions")
-    for name in used:
-        unit = ET.SubElement(units, "Unit", name=name)
-        ET.SubElement(unit, "BaseUnit", {k: str(e) for k, e in UNITS[name].items()})
-        if name in DISPLAY_UNITS:
-            shown, factor = DISPLAY_UNITS[name]
-            ET.SubElement(unit, "DisplayUnit", name=shown, factor=repr(factor))
+    root.append(unit_definitions(sorted({v.unit for v in variables if v.unit} | {"s"})))
     categories = ET.SubElement(root, "LogCategories")
     for category, text in LOG_CATEGORIES:
         ET.SubElement(categories, "Category", name=category, description=text)

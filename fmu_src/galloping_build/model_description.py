@@ -23,6 +23,20 @@ from xml.etree import ElementTree as ET
 from galloping_fmi.variables import DEPENDENCY_KIND, DISPLAY_UNITS, UNITS, dependency_indices
 
 
+def unit_definitions(names) -> ET.Element:
+    """``<UnitDefinitions>`` of the units ``names`` (keys of ``galloping_fmi.variables.UNITS``),
+    each with its SI base exponents and display unit (``DISPLAY_UNITS``): the same element
+    in FMI 2.0 and FMI 3.0."""
+    units = ET.Element("UnitDefinitions")
+    for name in names:
+        unit = ET.SubElement(units, "Unit", name=name)
+        ET.SubElement(unit, "BaseUnit", {k: str(e) for k, e in UNITS[name].items()})
+        if name in DISPLAY_UNITS:
+            shown, factor = DISPLAY_UNITS[name]
+            ET.SubElement(unit, "DisplayUnit", name=shown, factor=repr(factor))
+    return units
+
+
 def complete_model_description(xml_bytes: bytes, variables) -> bytes:
     """Add units, min/max, InitialUnknowns and the outputs' dependencies to pythonfmu's
     modelDescription.xml (FMI 2.0 element order kept); ``variables``: the FMU's variable
@@ -31,13 +45,7 @@ def complete_model_description(xml_bytes: bytes, variables) -> bytes:
     by_name = {v.name: v for v in variables}
     used = sorted({v.unit for v in variables if v.unit})
     if used:
-        units = ET.Element("UnitDefinitions")
-        for name in used:
-            unit = ET.SubElement(units, "Unit", name=name)
-            ET.SubElement(unit, "BaseUnit", {k: str(e) for k, e in UNITS[name].items()})
-            if name in DISPLAY_UNITS:
-                shown, factor = DISPLAY_UNITS[name]
-                ET.SubElement(unit, "DisplayUnit", name=shown, factor=repr(factor))
+        units = unit_definitions(used)
         children = list(root)
         cosim = next(i for i, c in enumerate(children) if c.tag == "CoSimulation")
         root.insert(cosim + 1, units)
