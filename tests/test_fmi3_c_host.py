@@ -21,7 +21,7 @@ from fmpy import read_model_description, simulate_fmu
 from exit_helpers import c_host_arguments, compile_c_host, parse_c_host_output, run_c_host_fmus, unzip_fmu
 
 ROOT = Path(__file__).resolve().parent.parent
-HOST_SOURCES = [ROOT / "tests" / "c_host" / f for f in ("fmu3_host.c", "fmu3_model_description.c")]
+HOST_SOURCES = [ROOT / "tests" / "c_host" / f for f in ("fmu3_host.c", "fmu3_model_description.c", "host_common.c")]
 H = 0.0625          # communication step [s], a binary fraction (see the module docstring)
 N_STEPS = 40        # 2.5 s; the state check at step 20, 10 steps re-run
 TIMEOUT_S = 120
@@ -37,8 +37,8 @@ CASES = {
 # -- fixtures --------------------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def host(tmp_path_factory):
-    """fmu3_host (tests/c_host/fmu3_host.c, fmu3_model_description.c) compiled with
-    gcc -std=c99 -O1 -Wall -Wextra: no warning."""
+    """fmu3_host (tests/c_host/fmu3_host.c, fmu3_model_description.c, host_common.c)
+    compiled with gcc -std=c99 -O1 -Wall -Wextra: no warning."""
     gcc = shutil.which("gcc")
     assert gcc is not None, "gcc is needed to build tests/c_host/fmu3_host.c"
     exe = tmp_path_factory.mktemp("fmu3_host") / "fmu3_host"

@@ -54,14 +54,14 @@
  * normally on every path after loading.
  *
  * Files: this one (command line, running), fmu3_model_description.c (the scan of
- * modelDescription.xml) and fmu3_host.h (what they share: the FMI 3.0 types, written from
+ * modelDescription.xml), fmu3_host.h (what they share: the FMI 3.0 types, written from
  * the FMI 3.0 standard, the few needed here from chapter 2, common concepts, and chapter 4,
- * co-simulation; no header is copied; and the host's data).
- * Build: gcc -std=c99 -O1 -o fmu3_host fmu3_host.c fmu3_model_description.c -ldl
+ * co-simulation; no header is copied; and the host's data) and host_common.c /
+ * host_common.h (what does not depend on the FMI version, shared with the FMI 2.0 host
+ * fmu_host.c: the shared options, the tag scan, loading, the lockstep schedule, comparing
+ * and printing values).
+ * Build: gcc -std=c99 -O1 -o fmu3_host fmu3_host.c fmu3_model_description.c host_common.c -ldl
  */
-#define _XOPEN_SOURCE 700
-#include <dlfcn.h>
-#include <errno.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -90,17 +90,6 @@ static void logger(fmi3InstanceEnvironment env, fmi3Status status, fmi3String ca
             category ? category : "", message ? message : "");
 }
 
-/* Resolve one fmi3 function; report a missing one when required. */
-static void *resolve(void *lib, const char *name, int required)
-{
-    void *f;
-    dlerror();
-    f = dlsym(lib, name);
-    if (f == NULL && required)
-        fprintf(stderr, "fmu3_host: the FMU binary lacks %s: %s\n", name, dlerror());
-    return f;
-}
-
 static int *broken_flag; /* the current instance's Fmu.broken entry, set by check() */
 
 /* OK and Warning go on; anything else is reported. Returns 1 on failure. */
@@ -113,25 +102,6 @@ static int check(const char *instance, const char *call, fmi3Status s)
 }
 
 /* ---- command line --------------------------------------------------------------------- */
-
-static int parse_long(const char *text, long *value, const char *what)
-{
-    char *end;
-    errno = 0;
-    *value = strtol(text, &end, 10);
-    if (errno || *end || end == text) { fprintf(stderr, "fmu3_host: bad %s '%s'\n", what, text); return 1; }
-    return 0;
-}
-
-static int parse_double(const char *text, double *value, const char *what)
-{
-    char *end;
-    errno = 0;
-    *value = strtod(text, &end);
-    if (errno || *end || end == text) { fprintf(stderr, "fmu3_host: bad %s '%s'\n", what, text); return 1; }
-    return 0;
-}
-
 
 static int add_get(Fmu *fmu, const char *token, int array)
 {
@@ -149,110 +119,49 @@ static int add_get(Fmu *fmu, const char *token, int array)
     return 0;
 }
 
-static int add_gets(Fmu *fmu, const char *list)
-{
-    const char *p = list;
-    while (*p) {
-        const char *comma = strchr(p, ',');
-        size_t n = comma ? (size_t)(comma - p) : strlen(p);
-        char *token = dup_string(p, n);
-        int bad = add_get(fmu, token, 0);
-        free(token);
-        if (bad) return 1;
-        p += n;
-        if (*p == ',') p++;
-    }
-    return 0;
-}
+/* One --get scalar (a host_for_each_item callback; ctx: the Fmu). */
+static int add_scalar_get(void *ctx, const char *token) { return add_get(ctx, token, 0); }
 
 static int add_set(Fmu *fmu, const char *assignment)
 {
-    const char *eq = strchr(assignment, '='), *p;
+    const char *values;
     char *token;
     Var *v;
-    if (eq == NULL) { fprintf(stderr, "fmu3_host: --set needs NAME=VALUE, got '%s'\n", assignment); return 1; }
-    if (fmu->n_sets == MAX_VARS) { fprintf(stderr, "fmu3_host: too many --set values\n"); return 1; }
+    if (host_split_assignment(assignment, &token, &values)) return 1;
+    if (fmu->n_sets == MAX_VARS) { fprintf(stderr, "fmu3_host: too many --set values\n"); free(token); return 1; }
     v = &fmu->sets[fmu->n_sets];
-    token = dup_string(assignment, (size_t)(eq - assignment));
     if (lookup_variable(fmu, token, 0, v)) { free(token); return 1; }
     free(token);
-    v->n_values = 0;
-    p = eq + 1;
-    for (;;) {
-        const char *comma = strchr(p, ',');
-        size_t n = comma ? (size_t)(comma - p) : strlen(p);
-        char *number = dup_string(p, n);
-        int bad = v->n_values == MAX_INSTANCES || parse_double(number, &v->values[v->n_values], "--set value");
-        free(number);
-        if (bad) { free(v->name); return 1; }
-        v->n_values++;
-        if (comma == NULL) break;
-        p = comma + 1;
-    }
+    if (host_parse_set_values(values, v->values, &v->n_values)) { free(v->name); return 1; }
     fmu->n_sets++;
     return 0;
 }
 
+/* --fmu, --set, --get and --get-array (a HostOption; host: the Run). */
+static int fmu_option(void *host, const char *a, const char *value)
+{
+    Run *run = host;
+    Fmu *fmu = run->n_fmus ? &run->fmus[run->n_fmus - 1] : NULL;
+    if (strcmp(a, "--fmu") == 0) {
+        if (run->n_fmus == MAX_FMUS) { fprintf(stderr, "fmu3_host: too many FMUs\n"); return 1; }
+        return open_fmu_dir(&run->fmus[run->n_fmus++], value);
+    }
+    if (strcmp(a, "--set") != 0 && strcmp(a, "--get") != 0 && strcmp(a, "--get-array") != 0) return -1;
+    if (fmu == NULL) { fprintf(stderr, "fmu3_host: %s before any --fmu\n", a); return 1; }
+    return strcmp(a, "--set") == 0 ? add_set(fmu, value)
+           : strcmp(a, "--get") == 0 ? host_for_each_item(value, add_scalar_get, fmu) : add_get(fmu, value, 1);
+}
+
 static int parse(Run *run, int argc, char **argv)
 {
-    int i;
-    run->n_steps = 40;
-    run->h = 0.05;
-    run->instances = 2;
-    run->state_at = -2; /* default: n_steps / 2 */
-    run->rerun = -1;    /* default: min(10, n_steps - state_at) */
-    for (i = 1; i < argc; i++) {
-        const char *a = argv[i];
-        const char *value = i + 1 < argc ? argv[i + 1] : NULL;
-        Fmu *fmu = run->n_fmus ? &run->fmus[run->n_fmus - 1] : NULL;
-        long number;
-        if (strcmp(a, "--log") == 0) { run->logging_on = 1; continue; }
-        if (strcmp(a, "--lazy") == 0) { run->lazy = 1; continue; }
-        if (value == NULL) { fprintf(stderr, "fmu3_host: %s needs a value (see the usage in fmu3_host.c)\n", a); return 1; }
-        i++;
-        if (strcmp(a, "--fmu") == 0) {
-            if (run->n_fmus == MAX_FMUS) { fprintf(stderr, "fmu3_host: too many FMUs\n"); return 1; }
-            if (open_fmu_dir(&run->fmus[run->n_fmus++], value)) return 1;
-        } else if (strcmp(a, "--set") == 0 || strcmp(a, "--get") == 0 || strcmp(a, "--get-array") == 0) {
-            if (fmu == NULL) { fprintf(stderr, "fmu3_host: %s before any --fmu\n", a); return 1; }
-            if (strcmp(a, "--set") == 0 ? add_set(fmu, value)
-                : strcmp(a, "--get") == 0 ? add_gets(fmu, value) : add_get(fmu, value, 1))
+    int i, s;
+    host_default_settings(&run->opt);
+    if (host_parse_options(&run->opt, argc, argv, fmu_option, run) || host_finish_settings(&run->opt, run->n_fmus))
+        return 1;
+    for (i = 0; i < run->n_fmus; i++)
+        for (s = 0; s < run->fmus[i].n_sets; s++)
+            if (host_check_set_values(run->fmus[i].sets[s].name, run->fmus[i].sets[s].n_values, run->opt.instances))
                 return 1;
-        } else if (strcmp(a, "--steps") == 0) {
-            if (parse_long(value, &run->n_steps, "--steps") || run->n_steps < 0) return 1;
-        } else if (strcmp(a, "--step") == 0) {
-            if (parse_double(value, &run->h, "--step") || !(run->h > 0.0)) return 1;
-        } else if (strcmp(a, "--instances") == 0) {
-            if (parse_long(value, &number, "--instances") || number < 1 || number > MAX_INSTANCES) return 1;
-            run->instances = (int)number;
-        } else if (strcmp(a, "--state-at") == 0) {
-            if (parse_long(value, &run->state_at, "--state-at")) return 1;
-        } else if (strcmp(a, "--rerun") == 0) {
-            if (parse_long(value, &run->rerun, "--rerun") || run->rerun < 1) return 1;
-        } else {
-            fprintf(stderr, "fmu3_host: unknown option %s (see the usage in fmu3_host.c)\n", a);
-            return 1;
-        }
-    }
-    if (run->n_fmus == 0) { fprintf(stderr, "fmu3_host: no --fmu given\n"); return 1; }
-    if (run->state_at == -2) run->state_at = run->n_steps / 2;
-    if (run->state_at >= 0) {
-        if (run->rerun < 0) run->rerun = run->n_steps - run->state_at < 10 ? run->n_steps - run->state_at : 10;
-        if (run->state_at > run->n_steps || run->state_at + run->rerun > run->n_steps || run->rerun < 1) {
-            fprintf(stderr, "fmu3_host: --state-at %ld --rerun %ld does not fit in %ld steps\n",
-                    run->state_at, run->rerun, run->n_steps);
-            return 1;
-        }
-    }
-    for (i = 0; i < run->n_fmus; i++) {
-        int s;
-        for (s = 0; s < run->fmus[i].n_sets; s++) {
-            if (run->fmus[i].sets[s].n_values > run->instances) {
-                fprintf(stderr, "fmu3_host: --set %s has more values than instances\n", run->fmus[i].sets[s].name);
-                return 1;
-            }
-        }
-    }
     return 0;
 }
 
@@ -260,33 +169,28 @@ static int parse(Run *run, int argc, char **argv)
 
 static int load(Run *run, Fmu *fmu)
 {
-    const int states = run->state_at >= 0;
+    const int states = run->opt.state_at >= 0;
     const char *version;
-    fmu->so_path = malloc(strlen(fmu->dir) + strlen(fmu->id) + sizeof("/binaries/x86_64-linux/.so"));
+    int rc = host_open_library(fmu->dir, "x86_64-linux", fmu->id, run->opt.lazy, &fmu->so_path, &fmu->lib);
+    if (rc) return rc;
     fmu->resource_path = malloc(strlen(fmu->dir) + sizeof("/resources/"));
-    if (fmu->so_path == NULL || fmu->resource_path == NULL) { fprintf(stderr, "fmu3_host: out of memory\n"); return 1; }
-    sprintf(fmu->so_path, "%s/binaries/x86_64-linux/%s.so", fmu->dir, fmu->id);
+    if (fmu->resource_path == NULL) { fprintf(stderr, "fmu3_host: out of memory\n"); return 1; }
     sprintf(fmu->resource_path, "%s/resources/", fmu->dir); /* FMI 3.0: a path with a trailing separator */
-    fmu->lib = dlopen(fmu->so_path, (run->lazy ? RTLD_LAZY : RTLD_NOW) | RTLD_LOCAL);
-    if (fmu->lib == NULL) {
-        fprintf(stderr, "fmu3_host: cannot load %s: %s\n", fmu->so_path, dlerror());
-        return 3;
-    }
-    fmu->get_version = (fmi3GetVersionTYPE)resolve(fmu->lib, "fmi3GetVersion", 1);
-    fmu->instantiate = (fmi3InstantiateCoSimulationTYPE)resolve(fmu->lib, "fmi3InstantiateCoSimulation", 1);
-    fmu->enter_init = (fmi3EnterInitializationModeTYPE)resolve(fmu->lib, "fmi3EnterInitializationMode", 1);
-    fmu->exit_init = (fmi3InstanceOnlyTYPE)resolve(fmu->lib, "fmi3ExitInitializationMode", 1);
-    fmu->do_step = (fmi3DoStepTYPE)resolve(fmu->lib, "fmi3DoStep", 1);
-    fmu->get_float64 = (fmi3GetFloat64TYPE)resolve(fmu->lib, "fmi3GetFloat64", 1);
-    fmu->set_float64 = (fmi3SetFloat64TYPE)resolve(fmu->lib, "fmi3SetFloat64", 1);
-    fmu->terminate = (fmi3InstanceOnlyTYPE)resolve(fmu->lib, "fmi3Terminate", 1);
-    fmu->free_instance = (fmi3FreeInstanceTYPE)resolve(fmu->lib, "fmi3FreeInstance", 1);
-    fmu->get_state = (fmi3GetFMUStateTYPE)resolve(fmu->lib, "fmi3GetFMUState", states);
-    fmu->set_state = (fmi3SetFMUStateTYPE)resolve(fmu->lib, "fmi3SetFMUState", states);
-    fmu->free_state = (fmi3FreeFMUStateTYPE)resolve(fmu->lib, "fmi3FreeFMUState", states);
-    fmu->serialized_size = (fmi3SerializedFMUStateSizeTYPE)resolve(fmu->lib, "fmi3SerializedFMUStateSize", states);
-    fmu->serialize = (fmi3SerializeFMUStateTYPE)resolve(fmu->lib, "fmi3SerializeFMUState", states);
-    fmu->deserialize = (fmi3DeserializeFMUStateTYPE)resolve(fmu->lib, "fmi3DeserializeFMUState", states);
+    fmu->get_version = (fmi3GetVersionTYPE)host_resolve(fmu->lib, "fmi3GetVersion", 1);
+    fmu->instantiate = (fmi3InstantiateCoSimulationTYPE)host_resolve(fmu->lib, "fmi3InstantiateCoSimulation", 1);
+    fmu->enter_init = (fmi3EnterInitializationModeTYPE)host_resolve(fmu->lib, "fmi3EnterInitializationMode", 1);
+    fmu->exit_init = (fmi3InstanceOnlyTYPE)host_resolve(fmu->lib, "fmi3ExitInitializationMode", 1);
+    fmu->do_step = (fmi3DoStepTYPE)host_resolve(fmu->lib, "fmi3DoStep", 1);
+    fmu->get_float64 = (fmi3GetFloat64TYPE)host_resolve(fmu->lib, "fmi3GetFloat64", 1);
+    fmu->set_float64 = (fmi3SetFloat64TYPE)host_resolve(fmu->lib, "fmi3SetFloat64", 1);
+    fmu->terminate = (fmi3InstanceOnlyTYPE)host_resolve(fmu->lib, "fmi3Terminate", 1);
+    fmu->free_instance = (fmi3FreeInstanceTYPE)host_resolve(fmu->lib, "fmi3FreeInstance", 1);
+    fmu->get_state = (fmi3GetFMUStateTYPE)host_resolve(fmu->lib, "fmi3GetFMUState", states);
+    fmu->set_state = (fmi3SetFMUStateTYPE)host_resolve(fmu->lib, "fmi3SetFMUState", states);
+    fmu->free_state = (fmi3FreeFMUStateTYPE)host_resolve(fmu->lib, "fmi3FreeFMUState", states);
+    fmu->serialized_size = (fmi3SerializedFMUStateSizeTYPE)host_resolve(fmu->lib, "fmi3SerializedFMUStateSize", states);
+    fmu->serialize = (fmi3SerializeFMUStateTYPE)host_resolve(fmu->lib, "fmi3SerializeFMUState", states);
+    fmu->deserialize = (fmi3DeserializeFMUStateTYPE)host_resolve(fmu->lib, "fmi3DeserializeFMUState", states);
     if (!fmu->get_version || !fmu->instantiate || !fmu->enter_init || !fmu->exit_init || !fmu->do_step ||
         !fmu->get_float64 || !fmu->set_float64 || !fmu->terminate || !fmu->free_instance ||
         (states && (!fmu->get_state || !fmu->set_state || !fmu->free_state || !fmu->serialized_size ||
@@ -304,21 +208,20 @@ static int load(Run *run, Fmu *fmu)
 static int instantiate_all(Run *run, Fmu *fmu)
 {
     int i, s;
-    for (i = 0; i < run->instances; i++) {
-        char *name = malloc(strlen(fmu->id) + 16);
+    for (i = 0; i < run->opt.instances; i++) {
+        char *name = host_instance_name(fmu->id, i);
         if (name == NULL) return 1;
-        sprintf(name, "%s_%d", fmu->id, i + 1);
         fmu->names[i] = name;
         /* visible false, no event mode, no early return, no intermediate update; the
          * instance environment is the name (for the logger) */
-        fmu->c[i] = fmu->instantiate(name, fmu->token, fmu->resource_path, false, run->logging_on ? true : false,
+        fmu->c[i] = fmu->instantiate(name, fmu->token, fmu->resource_path, false, run->opt.logging_on ? true : false,
                                      false, false, NULL, 0, name, logger, NULL);
         if (fmu->c[i] == NULL) {
             fprintf(stderr, "fmu3_host: %s: fmi3InstantiateCoSimulation returned NULL\n", name);
             return 2;
         }
     }
-    for (i = 0; i < run->instances; i++) {
+    for (i = 0; i < run->opt.instances; i++) {
         const char *name = fmu->names[i];
         broken_flag = &fmu->broken[i];
         for (s = 0; s < fmu->n_sets; s++) {
@@ -349,20 +252,18 @@ static int get_values(Fmu *fmu, int i, double *values)
 /* One fmi3DoStep from t = k h; its flags must be those of a completed step. */
 static int do_step(const Run *run, Fmu *fmu, int i, long k)
 {
-    const double t = (double)k * run->h;
+    const double h = run->opt.h, t = (double)k * h;
     /* no fmi3SetFMUState back to an earlier point once the state check is over */
-    const fmi3Boolean no_set_prior = !(run->state_at >= 0 && k < run->state_at + run->rerun);
+    const fmi3Boolean no_set_prior = !(run->opt.state_at >= 0 && k < run->opt.state_at + run->opt.rerun);
     fmi3Boolean event = false, terminate = false, early = false;
     fmi3Float64 last = NAN;
     broken_flag = &fmu->broken[i];
-    if (check(fmu->names[i], "fmi3DoStep",
-              fmu->do_step(fmu->c[i], t, run->h, no_set_prior, &event, &terminate, &early, &last)))
+    if (check(fmu->names[i], "fmi3DoStep", fmu->do_step(fmu->c[i], t, h, no_set_prior, &event, &terminate, &early, &last)))
         return 2;
-    if (terminate || early || !(last == t + run->h)) {
+    if (terminate || early || !(last == t + h)) {
         fprintf(stderr, "fmu3_host: %s: fmi3DoStep(t = %.17g s, h = %.17g s) returned terminateSimulation = %s, "
                 "earlyReturn = %s, lastSuccessfulTime = %.17g s (a completed step: false, false, %.17g s)\n",
-                fmu->names[i], t, run->h, terminate ? "true" : "false", early ? "true" : "false", last,
-                t + run->h);
+                fmu->names[i], t, h, terminate ? "true" : "false", early ? "true" : "false", last, t + h);
         return 2;
     }
     return 0;
@@ -382,56 +283,36 @@ static int advance(const Run *run, Fmu *fmu, int i, long first, long last, doubl
     return 0;
 }
 
-/* The name of value number j of a record (a scalar's name, or an array's name[element]). */
-static void value_name(const Fmu *fmu, size_t j, char *text, size_t size)
+/* The name of value number j of a record: a scalar's name, or an array's name and
+ * element (a HostValueName; ctx: the Fmu). */
+static const char *value_name(const void *ctx, size_t j, size_t *element)
 {
+    const Fmu *fmu = ctx;
     int g;
+    *element = 0;
     for (g = 0; g < fmu->n_gets; g++) {
         const Var *v = &fmu->gets[g];
         if (j < v->n) {
-            if (v->array) snprintf(text, size, "%s[%lu]", v->name, (unsigned long)j + 1);
-            else snprintf(text, size, "%s", v->name);
-            return;
+            if (v->array) *element = j + 1;
+            return v->name;
         }
         j -= v->n;
     }
-    snprintf(text, size, "?");
+    return "?";
 }
 
-/* Compare two records bit by bit; print the first difference. */
-static int same_record(const Fmu *fmu, const char *instance, const char *what, const double *a, const double *b,
-                       long steps, long first)
-{
-    const size_t n = fmu->n_get_values;
-    long k;
-    size_t j;
-    for (k = 0; k < steps; k++) {
-        for (j = 0; j < n; j++) {
-            const double x = a[(size_t)k * n + j], y = b[(size_t)k * n + j];
-            if (memcmp(&x, &y, sizeof x) != 0) {
-                char name[160];
-                value_name(fmu, j, name, sizeof name);
-                printf("%s: %s: DIFFERENT after step %ld: %s = %.17g, first run %.17g\n", instance, what,
-                       first + k + 1, name, y, x);
-                return 0;
-            }
-        }
-    }
-    return 1;
-}
-
-/* At step run->state_at: save (and serialize, deserialize), run ahead, restore, re-run,
+/* At step state_at: save (and serialize, deserialize), run ahead, restore, re-run,
  * the same from the deserialized state; the instance ends at state_at + rerun. */
 static int state_check(const Run *run, Fmu *fmu, int i)
 {
-    const long first = run->state_at, last = run->state_at + run->rerun;
-    const size_t n = (size_t)run->rerun * (fmu->n_get_values ? fmu->n_get_values : 1);
+    const long first = run->opt.state_at, last = run->opt.state_at + run->opt.rerun, steps = run->opt.rerun;
+    const size_t n = (size_t)steps * (fmu->n_get_values ? fmu->n_get_values : 1);
     const char *name = fmu->names[i];
     fmi3FMUState saved = NULL, restored = NULL;
     fmi3Byte *bytes = NULL;
     size_t size = 0;
     double *a = calloc(n, sizeof(double)), *b = calloc(n, sizeof(double)), *c = calloc(n, sizeof(double));
-    int rc = 0;
+    int rc = 0, rerun;
 
     broken_flag = &fmu->broken[i];
     if (a == NULL || b == NULL || c == NULL) { rc = 1; goto done; }
@@ -451,19 +332,13 @@ static int state_check(const Run *run, Fmu *fmu, int i)
     broken_flag = &fmu->broken[i];
     if (check(name, "fmi3SetFMUState", fmu->set_state(fmu->c[i], saved))) { rc = 2; goto done; }
     if ((rc = advance(run, fmu, i, first, last, b)) != 0) goto done;
-    if (!same_record(fmu, name, "fmi3SetFMUState", a, b, run->rerun, first)) rc = 4;
-    else printf("%s: fmi3SetFMUState: %ld steps x %lu values re-run bit-identical\n", name, run->rerun,
-                (unsigned long)fmu->n_get_values);
+    rc = host_compare_rerun(name, "fmi3SetFMUState", -1, a, b, steps, first, fmu->n_get_values, value_name, fmu);
     broken_flag = &fmu->broken[i];
     if (check(name, "fmi3SetFMUState (deserialized)", fmu->set_state(fmu->c[i], restored))) { rc = 2; goto done; }
-    {
-        int rerun = advance(run, fmu, i, first, last, c);
-        if (rerun != 0) { rc = rerun; goto done; }
-    }
-    if (!same_record(fmu, name, "fmi3DeserializeFMUState", a, c, run->rerun, first)) rc = 4;
-    else
-        printf("%s: fmi3DeserializeFMUState (%lu bytes): %ld steps x %lu values re-run bit-identical\n", name,
-               (unsigned long)size, run->rerun, (unsigned long)fmu->n_get_values);
+    if ((rerun = advance(run, fmu, i, first, last, c)) != 0) { rc = rerun; goto done; }
+    if (host_compare_rerun(name, "fmi3DeserializeFMUState", (long)size, a, c, steps, first, fmu->n_get_values,
+                           value_name, fmu))
+        rc = 4;
 done:
     broken_flag = &fmu->broken[i];
     if (saved != NULL && check(name, "fmi3FreeFMUState", fmu->free_state(fmu->c[i], &saved)) && rc == 0) rc = 2;
@@ -476,45 +351,32 @@ done:
     return rc;
 }
 
-static int report(const Run *run, Fmu *fmu)
+/* The --get values of every instance after the last step (a HostReport; host: the Run). */
+static int report(void *host, int f)
 {
+    Run *run = host;
+    Fmu *fmu = &run->fmus[f];
     double values[MAX_VALUES];
-    int i, g, rc;
-    for (i = 0; i < run->instances; i++) {
-        size_t j = 0, e;
+    int i, rc;
+    for (i = 0; i < run->opt.instances; i++) {
         if ((rc = get_values(fmu, i, values)) != 0) return rc;
-        for (g = 0; g < fmu->n_gets; g++) {
-            const Var *v = &fmu->gets[g];
-            if (!v->array) { printf("%s.%s = %.17g\n", fmu->names[i], v->name, values[j++]); continue; }
-            for (e = 0; e < v->n; e++)
-                printf("%s.%s[%lu] = %.17g\n", fmu->names[i], v->name, (unsigned long)e + 1, values[j++]);
-        }
+        host_print_values(fmu->names[i], values, fmu->n_get_values, value_name, fmu);
     }
     fflush(stdout);
     return 0;
 }
 
-static int simulate(Run *run)
+/* A HostStep and a HostStateCheck (host: the Run). */
+static int step_instance(void *host, int f, int i, long k)
 {
-    long k = 0;
-    int f, i, rc;
-    while (k < run->n_steps) {
-        if (k == run->state_at) {
-            for (f = 0; f < run->n_fmus; f++)
-                for (i = 0; i < run->instances; i++)
-                    if ((rc = state_check(run, &run->fmus[f], i)) != 0) return rc;
-            k = run->state_at + run->rerun;
-            continue;
-        }
-        for (f = 0; f < run->n_fmus; f++)
-            for (i = 0; i < run->instances; i++)
-                if ((rc = do_step(run, &run->fmus[f], i, k)) != 0) return rc;
-        k++;
-    }
-    printf("time = %.17g\n", (double)run->n_steps * run->h);
-    for (f = 0; f < run->n_fmus; f++)
-        if ((rc = report(run, &run->fmus[f])) != 0) return rc;
-    return 0;
+    Run *run = host;
+    return do_step(run, &run->fmus[f], i, k);
+}
+
+static int check_instance(void *host, int f, int i)
+{
+    Run *run = host;
+    return state_check(run, &run->fmus[f], i);
 }
 
 /* Terminate what was initialized, free every instance, dlclose every library. */
@@ -535,7 +397,7 @@ static int release(Run *run)
             }
             free(fmu->names[i]);
         }
-        if (fmu->lib != NULL && dlclose(fmu->lib) != 0) fprintf(stderr, "fmu3_host: dlclose: %s\n", dlerror());
+        host_close_library(fmu->lib);
         for (g = 0; g < fmu->n_gets; g++) free(fmu->gets[g].name);
         for (g = 0; g < fmu->n_sets; g++) free(fmu->sets[g].name);
         free(fmu->dir);
@@ -553,6 +415,7 @@ int main(int argc, char **argv)
     static Run run; /* zero-initialised */
     int f, rc = 0, rc_release;
 
+    host_name = "fmu3_host";
     if (argc < 2) {
         fprintf(stderr, "usage: %s [options] --fmu DIR [--set NAME=V[,V2]] [--get NAME[,NAME]] [--get-array NAME]"
                         " [--fmu DIR ...]\n(options: see the comment at the top of fmu3_host.c)\n", argv[0]);
@@ -561,7 +424,7 @@ int main(int argc, char **argv)
     if (parse(&run, argc, argv)) { release(&run); return 1; }
     for (f = 0; f < run.n_fmus && rc == 0; f++) rc = load(&run, &run.fmus[f]);
     for (f = 0; f < run.n_fmus && rc == 0; f++) rc = instantiate_all(&run, &run.fmus[f]);
-    if (rc == 0) rc = simulate(&run);
+    if (rc == 0) rc = host_simulate(&run.opt, run.n_fmus, step_instance, check_instance, report, 1, &run);
     rc_release = release(&run);
     return rc ? rc : rc_release;
 }

@@ -1,7 +1,8 @@
 /*
  * fmu3_host.h - what the two files of the FMI 3.0 C host share (fmu3_host.c: the command
  * line and the run; fmu3_model_description.c: the scan of modelDescription.xml): the few
- * FMI 3.0 types the host needs and its data.
+ * FMI 3.0 types the host needs and its data. What does not depend on the FMI version is
+ * in host_common.h / host_common.c, shared with the FMI 2.0 host fmu_host.c.
  */
 #ifndef FMU3_HOST_H
 #define FMU3_HOST_H
@@ -9,6 +10,8 @@
 #include <stdbool.h>
 #include <stddef.h>
 #include <stdint.h>
+
+#include "host_common.h"
 
 /* ---- FMI 3.0 types (FMI 3.0 standard, chapters 2 and 4) ------------------------------ */
 typedef void *fmi3Instance;
@@ -52,9 +55,6 @@ typedef fmi3Status (*fmi3DeserializeFMUStateTYPE)(fmi3Instance, const fmi3Byte[]
 
 /* ---- host data ------------------------------------------------------------------------ */
 
-#define MAX_INSTANCES 8
-#define MAX_FMUS 16
-#define MAX_VARS 64
 #define MAX_VALUES 1024 /* --get and --get-array values of one FMU together */
 
 typedef struct {
@@ -99,15 +99,10 @@ typedef struct {
 typedef struct {
     Fmu fmus[MAX_FMUS];
     int n_fmus;
-    long n_steps, state_at, rerun;
-    double h;
-    int instances, logging_on, lazy;
+    HostSettings opt; /* --steps, --step, --instances, --state-at, --rerun, --log, --lazy */
 } Run;
 
 /* ---- fmu3_model_description.c ------------------------------------------------------- */
-
-/* A copy of s[0..n) with a terminating NUL (exits with 1 when out of memory). */
-char *dup_string(const char *s, size_t n);
 
 /* Read DIR/modelDescription.xml into fmu: dir, xml, modelIdentifier, instantiationToken
  * (fmiVersion must be 3.x). Returns 0 on success, else 1 with the reason on stderr. */

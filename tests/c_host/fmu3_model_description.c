@@ -3,106 +3,16 @@
  * (fmu3_host.c): a plain text scan of start tags and their attributes, enough for the
  * project's generated XML: fmiVersion, instantiationToken, the CoSimulation
  * modelIdentifier, and a Float64's valueReference and <Dimension start="N"/> by name.
- * No entities are decoded (names, identifiers and tokens here have none).
+ * No entities are decoded (names, identifiers and tokens here have none). The scan of
+ * tags and attributes itself (host_find_tag, host_tag_attribute, host_tag_end) is in
+ * host_common.c, shared with the FMI 2.0 host.
  */
-#define _XOPEN_SOURCE 700
 #include <errno.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "fmu3_host.h"
-
-/* (fmu3_host.h) */
-char *dup_string(const char *s, size_t n)
-{
-    char *d = malloc(n + 1);
-    if (d == NULL) { fprintf(stderr, "fmu3_host: out of memory\n"); exit(1); }
-    memcpy(d, s, n);
-    d[n] = '\0';
-    return d;
-}
-
-static char *read_file(const char *path)
-{
-    FILE *f = fopen(path, "rb");
-    long n;
-    char *text;
-    if (f == NULL) return NULL;
-    if (fseek(f, 0, SEEK_END) != 0 || (n = ftell(f)) < 0 || fseek(f, 0, SEEK_SET) != 0) {
-        fclose(f);
-        return NULL;
-    }
-    text = malloc((size_t)n + 1);
-    if (text == NULL || fread(text, 1, (size_t)n, f) != (size_t)n) {
-        free(text);
-        fclose(f);
-        return NULL;
-    }
-    text[n] = '\0';
-    fclose(f);
-    return text;
-}
-
-static int is_space(char c) { return c == ' ' || c == '\t' || c == '\n' || c == '\r'; }
-
-/* The '>' that ends the start tag at `tag` (quotes respected), or NULL; *empty: "/>". */
-static const char *tag_end(const char *tag, int *empty)
-{
-    const char *p = tag + 1;
-    while (*p && *p != '>') {
-        if (*p == '"' || *p == '\'') {
-            p = strchr(p + 1, *p);
-            if (p == NULL) return NULL;
-        }
-        p++;
-    }
-    if (*p != '>') return NULL;
-    if (empty) *empty = p[-1] == '/';
-    return p;
-}
-
-/* The value of attribute `attr` of the start tag at `tag` (which begins with '<'), read
- * attribute by attribute (so that text inside another attribute's value cannot match);
- * NULL when absent. No entities are decoded (names and tokens here have none). */
-static char *tag_attribute(const char *tag, const char *attr)
-{
-    const char *p = tag + 1;
-    size_t n = strlen(attr);
-    while (*p && !is_space(*p) && *p != '>' && *p != '/') p++; /* the element's name */
-    for (;;) {
-        const char *name, *close;
-        size_t len;
-        char quote;
-        while (is_space(*p)) p++;
-        if (*p == '\0' || *p == '>' || *p == '/') return NULL;
-        name = p;
-        while (*p && !is_space(*p) && *p != '=' && *p != '>' && *p != '/') p++;
-        len = (size_t)(p - name);
-        while (is_space(*p)) p++;
-        if (*p != '=') return NULL;
-        p++;
-        while (is_space(*p)) p++;
-        quote = *p;
-        if (quote != '"' && quote != '\'') return NULL;
-        close = strchr(p + 1, quote);
-        if (close == NULL) return NULL;
-        if (len == n && strncmp(name, attr, n) == 0) return dup_string(p + 1, (size_t)(close - p - 1));
-        p = close + 1;
-    }
-}
-
-/* The first start tag named `name` ("<name" followed by white space, '>' or '/') from xml. */
-static const char *find_tag(const char *xml, const char *name)
-{
-    size_t n = strlen(name);
-    const char *p = xml;
-    while ((p = strchr(p, '<')) != NULL) {
-        if (strncmp(p + 1, name, n) == 0 && strchr(" \t\r\n/>", p[1 + n]) != NULL) return p;
-        p++;
-    }
-    return NULL;
-}
 
 /* The size of the array variable whose start tag ends at `end` (unless empty, "/>"):
  * the product of its <Dimension start="N"/> children; 0 for a scalar, (size_t)-1 when a
@@ -114,8 +24,8 @@ static size_t array_size(const char *end, int empty)
     int dims = 0;
     if (empty) return 0;
     close = strstr(end, "</");
-    while ((p = find_tag(p, "Dimension")) != NULL && close != NULL && p < close) {
-        char *start = tag_attribute(p, "start");
+    while ((p = host_find_tag(p, "Dimension")) != NULL && close != NULL && p < close) {
+        char *start = host_tag_attribute(p, "start");
         unsigned long n;
         char *rest;
         if (start == NULL) return (size_t)-1;
@@ -133,7 +43,7 @@ static size_t array_size(const char *end, int empty)
 /* (fmu3_host.h) */
 int lookup_variable(const Fmu *fmu, const char *token, int want_array, Var *v)
 {
-    const char *p = find_tag(fmu->xml, "ModelVariables");
+    const char *p = host_find_tag(fmu->xml, "ModelVariables");
     const char *stop = p ? strstr(p, "</ModelVariables>") : NULL;
     if (p == NULL || stop == NULL) {
         fprintf(stderr, "fmu3_host: %s: modelDescription.xml has no <ModelVariables>\n", fmu->id);
@@ -145,10 +55,10 @@ int lookup_variable(const Fmu *fmu, const char *token, int want_array, Var *v)
         int empty = 0;
         size_t kind_len, size;
         if (p[1] == '/' || p[1] == '!' || p[1] == '?') continue;
-        vname = tag_attribute(p, "name");
+        vname = host_tag_attribute(p, "name");
         if (vname == NULL || strcmp(vname, token) != 0) { free(vname); continue; }
-        vref = tag_attribute(p, "valueReference");
-        end = tag_end(p, &empty);
+        vref = host_tag_attribute(p, "valueReference");
+        end = host_tag_end(p, &empty);
         kind_len = strcspn(p + 1, " \t\r\n/>");
         if (vref == NULL || end == NULL) {
             fprintf(stderr, "fmu3_host: %s: variable '%s': no valueReference\n", fmu->id, vname);
@@ -183,18 +93,11 @@ int lookup_variable(const Fmu *fmu, const char *token, int want_array, Var *v)
 /* (fmu3_host.h) */
 int open_fmu_dir(Fmu *fmu, const char *dir_arg)
 {
-    char *path, *version;
+    char *version;
     const char *tag;
-    fmu->dir = realpath(dir_arg, NULL);
-    if (fmu->dir == NULL) { fprintf(stderr, "fmu3_host: no such directory '%s'\n", dir_arg); return 1; }
-    path = malloc(strlen(fmu->dir) + sizeof("/modelDescription.xml"));
-    if (path == NULL) return 1;
-    sprintf(path, "%s/modelDescription.xml", fmu->dir);
-    fmu->xml = read_file(path);
-    if (fmu->xml == NULL) { fprintf(stderr, "fmu3_host: cannot read %s\n", path); free(path); return 1; }
-    free(path);
-    tag = find_tag(fmu->xml, "fmiModelDescription");
-    version = tag ? tag_attribute(tag, "fmiVersion") : NULL;
+    if (host_read_model_description(dir_arg, &fmu->dir, &fmu->xml)) return 1;
+    tag = host_find_tag(fmu->xml, "fmiModelDescription");
+    version = tag ? host_tag_attribute(tag, "fmiVersion") : NULL;
     if (version == NULL || strncmp(version, "3.", 2) != 0) {
         fprintf(stderr, "fmu3_host: %s/modelDescription.xml: fmiVersion '%s' is not 3.x\n", fmu->dir,
                 version ? version : "(none)");
@@ -202,9 +105,9 @@ int open_fmu_dir(Fmu *fmu, const char *dir_arg)
         return 1;
     }
     free(version);
-    fmu->token = tag_attribute(tag, "instantiationToken");
-    tag = find_tag(fmu->xml, "CoSimulation");
-    fmu->id = tag ? tag_attribute(tag, "modelIdentifier") : NULL;
+    fmu->token = host_tag_attribute(tag, "instantiationToken");
+    tag = host_find_tag(fmu->xml, "CoSimulation");
+    fmu->id = tag ? host_tag_attribute(tag, "modelIdentifier") : NULL;
     if (fmu->token == NULL || fmu->id == NULL) {
         fprintf(stderr, "fmu3_host: %s/modelDescription.xml: no instantiationToken or no CoSimulation "
                 "modelIdentifier\n", fmu->dir);
