@@ -3,7 +3,8 @@
 Used by ``tests/test_process_exit*.py``, ``tests/test_c_host.py`` and
 ``benchmarks/exit_crash_check.py``:
 
-- :func:`compile_c_host` builds ``tests/c_host/fmu_host.c``, a small FMI 2.0 C importer;
+- :func:`compile_c_host` builds ``tests/c_host/fmu_host.c`` (with ``host_common.c``, the part
+  it shares with the FMI 3.0 host), a small FMI 2.0 C importer;
 - :func:`run_c_host` runs an FMU in that C host (a process with no Python of its own), one
   instance, in the host's legacy form;
 - :func:`run_c_host_fmus` runs several FMUs in one C-host process, two instances each, with
@@ -38,13 +39,16 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 C_HOST_SOURCE = ROOT / "tests" / "c_host" / "fmu_host.c"
+#: what fmu_host.c is compiled with: the version-independent part it shares with fmu3_host.c
+C_HOST_COMMON_SOURCE = ROOT / "tests" / "c_host" / "host_common.c"
 GALLOPING_FMI = ROOT / "fmu_src" / "galloping_fmi"
 GUARD_ENV_VAR = "GALLOPING_DISABLE_EXIT_GUARD"
 TIMEOUT_S = 180
 
 
 def compile_c_host(tmp_dir) -> Path:
-    """Compile the C host with gcc; return the executable's path.
+    """Compile the C host (``fmu_host.c`` and ``host_common.c``) with gcc; return the
+    executable's path.
 
     Parameters
     ----------
@@ -60,7 +64,8 @@ def compile_c_host(tmp_dir) -> Path:
     if gcc is None:
         raise RuntimeError("gcc is needed to build tests/c_host/fmu_host.c")
     exe = Path(tmp_dir) / "fmu_host"
-    subprocess.run([gcc, "-std=c99", "-O1", "-Wall", "-Wextra", "-o", str(exe), str(C_HOST_SOURCE), "-ldl"],
+    subprocess.run([gcc, "-std=c99", "-O1", "-Wall", "-Wextra", "-o", str(exe), str(C_HOST_SOURCE),
+                    str(C_HOST_COMMON_SOURCE), "-ldl"],
                    check=True, capture_output=True, text=True)
     return exe
 

@@ -44,15 +44,19 @@
  * library and returns normally on every path after loading.
  *
  * The FMI 2.0 types below are written from the FMI 2.0 standard (the few needed here);
- * no header is copied. Build: gcc -std=c99 -O1 -o fmu_host fmu_host.c -ldl
+ * no header is copied. What does not depend on the FMI version (the shared options, the
+ * scan of modelDescription.xml, loading, the lockstep schedule, comparing and printing
+ * values) is in host_common.c, shared with the FMI 3.0 host fmu3_host.c.
+ * Build: gcc -std=c99 -O1 -o fmu_host fmu_host.c host_common.c -ldl
  */
 #define _XOPEN_SOURCE 700
-#include <dlfcn.h>
 #include <errno.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+
+#include "host_common.h"
 
 /* ---- FMI 2.0 types (FMI 2.0 standard, section 2.1) ------------------------------- */
 typedef void *fmi2Component;
@@ -114,10 +118,6 @@ typedef fmi2Status (*fmi2DeSerializeFMUstateTYPE)(fmi2Component, const fmi2Byte[
 
 /* ---- host data ------------------------------------------------------------------------ */
 
-#define MAX_INSTANCES 8
-#define MAX_FMUS 16
-#define MAX_VARS 64
-
 typedef struct {
     fmi2ValueReference vr;
     char *name;                   /* as given or read from the XML (owned) */
@@ -156,12 +156,11 @@ typedef struct {
 typedef struct {
     Fmu fmus[MAX_FMUS];
     int n_fmus;
-    long n_steps, state_at, rerun;
-    double h;
-    int instances, logging_on, lazy, legacy;
+    HostSettings opt; /* --steps, --step, --instances, --state-at, --rerun, --log, --lazy */
+    int legacy;
 } Run;
 
-/* ---- small helpers -------------------------------------------------------------------- */
+/* ---- FMI 2.0 status and logging ------------------------------------------------------- */
 
 static const char *status_name(fmi2Status s)
 {
@@ -187,26 +186,6 @@ static void logger(fmi2ComponentEnvironment env, fmi2String instance, fmi2Status
     if (message) vfprintf(stderr, message, args);
     va_end(args);
     fputc('\n', stderr);
-}
-
-static char *dup_string(const char *s, size_t n)
-{
-    char *d = malloc(n + 1);
-    if (d == NULL) { fprintf(stderr, "fmu_host: out of memory\n"); exit(1); }
-    memcpy(d, s, n);
-    d[n] = '\0';
-    return d;
-}
-
-/* Resolve one fmi2 function; report a missing one when required. */
-static void *resolve(void *lib, const char *name, int required)
-{
-    void *f;
-    dlerror();
-    f = dlsym(lib, name);
-    if (f == NULL && required)
-        fprintf(stderr, "fmu_host: the FMU binary lacks %s: %s\n", name, dlerror());
-    return f;
 }
 
 static int *broken_flag; /* the current instance's Fmu.broken entry, set by check() */
@@ -237,66 +216,7 @@ static char *file_uri(const char *dir)
     return uri;
 }
 
-static char *read_file(const char *path)
-{
-    FILE *f = fopen(path, "rb");
-    long n;
-    char *text;
-    if (f == NULL) return NULL;
-    if (fseek(f, 0, SEEK_END) != 0 || (n = ftell(f)) < 0 || fseek(f, 0, SEEK_SET) != 0) {
-        fclose(f);
-        return NULL;
-    }
-    text = malloc((size_t)n + 1);
-    if (text == NULL || fread(text, 1, (size_t)n, f) != (size_t)n) {
-        free(text);
-        fclose(f);
-        return NULL;
-    }
-    text[n] = '\0';
-    fclose(f);
-    return text;
-}
-
-/* ---- modelDescription.xml: a plain scan of start tags and their attributes ----------- */
-
-/* The value of attribute `attr` of the start tag at `tag` (which begins with '<'), or NULL. */
-static char *tag_attribute(const char *tag, const char *attr)
-{
-    const char *end = strchr(tag, '>'), *p = tag;
-    size_t n = strlen(attr);
-    if (end == NULL) return NULL;
-    while ((p = strstr(p, attr)) != NULL && p < end) {
-        const char *q = p + n;
-        if ((p[-1] == ' ' || p[-1] == '\t' || p[-1] == '\n' || p[-1] == '\r')) {
-            while (*q == ' ') q++;
-            if (*q == '=') {
-                char quote;
-                q++;
-                while (*q == ' ') q++;
-                quote = *q;
-                if (quote == '"' || quote == '\'') {
-                    const char *close = strchr(q + 1, quote);
-                    if (close != NULL && close < end) return dup_string(q + 1, (size_t)(close - q - 1));
-                }
-            }
-        }
-        p += n;
-    }
-    return NULL;
-}
-
-/* The first start tag named `name` ("<name" followed by white space, '>' or '/'). */
-static const char *find_tag(const char *xml, const char *name)
-{
-    size_t n = strlen(name);
-    const char *p = xml;
-    while ((p = strchr(p, '<')) != NULL) {
-        if (strncmp(p + 1, name, n) == 0 && strchr(" \t\r\n/>", p[1 + n]) != NULL) return p;
-        p++;
-    }
-    return NULL;
-}
+/* ---- modelDescription.xml (FMI 2.0: <ScalarVariable> with a <Real> child) -------------- */
 
 /* Look a variable up by name or value reference; only Reals. Returns 0 on success. */
 static int lookup_variable(const Fmu *fmu, const char *token, fmi2ValueReference *vr, char **name)
@@ -309,9 +229,9 @@ static int lookup_variable(const Fmu *fmu, const char *token, fmi2ValueReference
     number = strtoul(token, &end, 10);
     by_number = (*token != '\0' && *end == '\0' && errno == 0);
     p = fmu->xml;
-    while ((p = find_tag(p, "ScalarVariable")) != NULL) {
-        char *vname = tag_attribute(p, "name"), *vref = tag_attribute(p, "valueReference");
-        const char *close = strchr(p, '>');
+    while ((p = host_find_tag(p, "ScalarVariable")) != NULL) {
+        char *vname = host_tag_attribute(p, "name"), *vref = host_tag_attribute(p, "valueReference");
+        const char *close = host_tag_end(p, NULL);
         int match = 0;
         if (vname != NULL && vref != NULL)
             match = by_number ? strtoul(vref, NULL, 10) == number : strcmp(vname, token) == 0;
@@ -336,42 +256,15 @@ static int lookup_variable(const Fmu *fmu, const char *token, fmi2ValueReference
     return 1;
 }
 
-/* ---- command line --------------------------------------------------------------------- */
-
-static int parse_long(const char *text, long *value, const char *what)
-{
-    char *end;
-    errno = 0;
-    *value = strtol(text, &end, 10);
-    if (errno || *end || end == text) { fprintf(stderr, "fmu_host: bad %s '%s'\n", what, text); return 1; }
-    return 0;
-}
-
-static int parse_double(const char *text, double *value, const char *what)
-{
-    char *end;
-    errno = 0;
-    *value = strtod(text, &end);
-    if (errno || *end || end == text) { fprintf(stderr, "fmu_host: bad %s '%s'\n", what, text); return 1; }
-    return 0;
-}
-
+/* modelIdentifier and guid from DIR/modelDescription.xml. */
 static int open_fmu_dir(Fmu *fmu, const char *dir_arg)
 {
-    char *path;
     const char *tag;
-    fmu->dir = realpath(dir_arg, NULL);
-    if (fmu->dir == NULL) { fprintf(stderr, "fmu_host: no such directory '%s'\n", dir_arg); return 1; }
-    path = malloc(strlen(fmu->dir) + sizeof("/modelDescription.xml"));
-    if (path == NULL) return 1;
-    sprintf(path, "%s/modelDescription.xml", fmu->dir);
-    fmu->xml = read_file(path);
-    if (fmu->xml == NULL) { fprintf(stderr, "fmu_host: cannot read %s\n", path); free(path); return 1; }
-    free(path);
-    tag = find_tag(fmu->xml, "fmiModelDescription");
-    fmu->guid = tag ? tag_attribute(tag, "guid") : NULL;
-    tag = find_tag(fmu->xml, "CoSimulation");
-    fmu->id = tag ? tag_attribute(tag, "modelIdentifier") : NULL;
+    if (host_read_model_description(dir_arg, &fmu->dir, &fmu->xml)) return 1;
+    tag = host_find_tag(fmu->xml, "fmiModelDescription");
+    fmu->guid = tag ? host_tag_attribute(tag, "guid") : NULL;
+    tag = host_find_tag(fmu->xml, "CoSimulation");
+    fmu->id = tag ? host_tag_attribute(tag, "modelIdentifier") : NULL;
     if (fmu->guid == NULL || fmu->id == NULL) {
         fprintf(stderr, "fmu_host: %s/modelDescription.xml: no guid or no CoSimulation modelIdentifier\n", fmu->dir);
         return 1;
@@ -379,49 +272,31 @@ static int open_fmu_dir(Fmu *fmu, const char *dir_arg)
     return 0;
 }
 
-static int add_gets(Fmu *fmu, const char *list)
+/* ---- command line --------------------------------------------------------------------- */
+
+/* One --get name or value reference (a host_for_each_item callback; ctx: the Fmu). */
+static int add_get(void *ctx, const char *token)
 {
-    const char *p = list;
-    while (*p) {
-        const char *comma = strchr(p, ',');
-        size_t n = comma ? (size_t)(comma - p) : strlen(p);
-        char *token = dup_string(p, n);
-        Var *v;
-        if (fmu->n_gets == MAX_VARS) { fprintf(stderr, "fmu_host: too many --get values\n"); free(token); return 1; }
-        v = &fmu->gets[fmu->n_gets];
-        if (lookup_variable(fmu, token, &v->vr, &v->name)) { free(token); return 1; }
-        fmu->n_gets++;
-        free(token);
-        p += n;
-        if (*p == ',') p++;
-    }
+    Fmu *fmu = ctx;
+    Var *v;
+    if (fmu->n_gets == MAX_VARS) { fprintf(stderr, "fmu_host: too many --get values\n"); return 1; }
+    v = &fmu->gets[fmu->n_gets];
+    if (lookup_variable(fmu, token, &v->vr, &v->name)) return 1;
+    fmu->n_gets++;
     return 0;
 }
 
 static int add_set(Fmu *fmu, const char *assignment)
 {
-    const char *eq = strchr(assignment, '='), *p;
+    const char *values;
     char *token;
     Var *v;
-    if (eq == NULL) { fprintf(stderr, "fmu_host: --set needs NAME=VALUE, got '%s'\n", assignment); return 1; }
-    if (fmu->n_sets == MAX_VARS) { fprintf(stderr, "fmu_host: too many --set values\n"); return 1; }
+    if (host_split_assignment(assignment, &token, &values)) return 1;
+    if (fmu->n_sets == MAX_VARS) { fprintf(stderr, "fmu_host: too many --set values\n"); free(token); return 1; }
     v = &fmu->sets[fmu->n_sets];
-    token = dup_string(assignment, (size_t)(eq - assignment));
     if (lookup_variable(fmu, token, &v->vr, &v->name)) { free(token); return 1; }
     free(token);
-    v->n_values = 0;
-    p = eq + 1;
-    for (;;) {
-        const char *comma = strchr(p, ',');
-        size_t n = comma ? (size_t)(comma - p) : strlen(p);
-        char *number = dup_string(p, n);
-        int bad = v->n_values == MAX_INSTANCES || parse_double(number, &v->values[v->n_values], "--set value");
-        free(number);
-        if (bad) { free(v->name); return 1; }
-        v->n_values++;
-        if (comma == NULL) break;
-        p = comma + 1;
-    }
+    if (host_parse_set_values(values, v->values, &v->n_values)) { free(v->name); return 1; }
     fmu->n_sets++;
     return 0;
 }
@@ -431,80 +306,47 @@ static int parse_legacy(Run *run, int argc, char **argv)
     Fmu *fmu = &run->fmus[0];
     long vr = 0;
     run->legacy = 1;
-    run->instances = 1;
-    run->state_at = -1;
+    run->opt.instances = 1;
+    run->opt.state_at = -1;
     run->n_fmus = 1;
-    if (parse_long(argv[4], &run->n_steps, "n_steps") || parse_double(argv[5], &run->h, "step_size")) return 1;
-    if (argc == 7 && (parse_long(argv[6], &vr, "value_reference") || vr < 0)) return 1;
-    fmu->dir = realpath(argv[1], NULL);
-    if (fmu->dir == NULL) { fprintf(stderr, "fmu_host: no such directory '%s'\n", argv[1]); return 1; }
-    fmu->id = dup_string(argv[2], strlen(argv[2]));
-    fmu->guid = dup_string(argv[3], strlen(argv[3]));
+    if (host_parse_long(argv[4], &run->opt.n_steps, "n_steps") || host_parse_double(argv[5], &run->opt.h, "step_size"))
+        return 1;
+    if (argc == 7 && (host_parse_long(argv[6], &vr, "value_reference") || vr < 0)) return 1;
+    fmu->dir = host_real_dir(argv[1]);
+    if (fmu->dir == NULL) return 1;
+    fmu->id = host_dup_string(argv[2], strlen(argv[2]));
+    fmu->guid = host_dup_string(argv[3], strlen(argv[3]));
     fmu->gets[0].vr = (fmi2ValueReference)vr;
     fmu->gets[0].name = NULL;
     fmu->n_gets = 1;
     return 0;
 }
 
+/* --fmu, --set and --get (a HostOption; host: the Run). */
+static int fmu_option(void *host, const char *a, const char *value)
+{
+    Run *run = host;
+    Fmu *fmu = run->n_fmus ? &run->fmus[run->n_fmus - 1] : NULL;
+    if (strcmp(a, "--fmu") == 0) {
+        if (run->n_fmus == MAX_FMUS) { fprintf(stderr, "fmu_host: too many FMUs\n"); return 1; }
+        return open_fmu_dir(&run->fmus[run->n_fmus++], value);
+    }
+    if (strcmp(a, "--set") != 0 && strcmp(a, "--get") != 0) return -1;
+    if (fmu == NULL) { fprintf(stderr, "fmu_host: %s before any --fmu\n", a); return 1; }
+    return a[2] == 's' ? add_set(fmu, value) : host_for_each_item(value, add_get, fmu);
+}
+
 static int parse(Run *run, int argc, char **argv)
 {
-    int i;
-    run->n_steps = 40;
-    run->h = 0.05;
-    run->instances = 2;
-    run->state_at = -2; /* default: n_steps / 2 */
-    run->rerun = -1;    /* default: min(10, n_steps - state_at) */
+    int i, s;
+    host_default_settings(&run->opt);
     if ((argc == 6 || argc == 7) && argv[1][0] != '-') return parse_legacy(run, argc, argv);
-    for (i = 1; i < argc; i++) {
-        const char *a = argv[i];
-        const char *value = i + 1 < argc ? argv[i + 1] : NULL;
-        Fmu *fmu = run->n_fmus ? &run->fmus[run->n_fmus - 1] : NULL;
-        long number;
-        if (strcmp(a, "--log") == 0) { run->logging_on = 1; continue; }
-        if (strcmp(a, "--lazy") == 0) { run->lazy = 1; continue; }
-        if (value == NULL) { fprintf(stderr, "fmu_host: %s needs a value (see the usage in fmu_host.c)\n", a); return 1; }
-        i++;
-        if (strcmp(a, "--fmu") == 0) {
-            if (run->n_fmus == MAX_FMUS) { fprintf(stderr, "fmu_host: too many FMUs\n"); return 1; }
-            if (open_fmu_dir(&run->fmus[run->n_fmus++], value)) return 1;
-        } else if (strcmp(a, "--set") == 0 || strcmp(a, "--get") == 0) {
-            if (fmu == NULL) { fprintf(stderr, "fmu_host: %s before any --fmu\n", a); return 1; }
-            if (a[2] == 's' ? add_set(fmu, value) : add_gets(fmu, value)) return 1;
-        } else if (strcmp(a, "--steps") == 0) {
-            if (parse_long(value, &run->n_steps, "--steps") || run->n_steps < 0) return 1;
-        } else if (strcmp(a, "--step") == 0) {
-            if (parse_double(value, &run->h, "--step") || !(run->h > 0.0)) return 1;
-        } else if (strcmp(a, "--instances") == 0) {
-            if (parse_long(value, &number, "--instances") || number < 1 || number > MAX_INSTANCES) return 1;
-            run->instances = (int)number;
-        } else if (strcmp(a, "--state-at") == 0) {
-            if (parse_long(value, &run->state_at, "--state-at")) return 1;
-        } else if (strcmp(a, "--rerun") == 0) {
-            if (parse_long(value, &run->rerun, "--rerun") || run->rerun < 1) return 1;
-        } else {
-            fprintf(stderr, "fmu_host: unknown option %s (see the usage in fmu_host.c)\n", a);
-            return 1;
-        }
-    }
-    if (run->n_fmus == 0) { fprintf(stderr, "fmu_host: no --fmu given\n"); return 1; }
-    if (run->state_at == -2) run->state_at = run->n_steps / 2;
-    if (run->state_at >= 0) {
-        if (run->rerun < 0) run->rerun = run->n_steps - run->state_at < 10 ? run->n_steps - run->state_at : 10;
-        if (run->state_at > run->n_steps || run->state_at + run->rerun > run->n_steps || run->rerun < 1) {
-            fprintf(stderr, "fmu_host: --state-at %ld --rerun %ld does not fit in %ld steps\n",
-                    run->state_at, run->rerun, run->n_steps);
-            return 1;
-        }
-    }
-    for (i = 0; i < run->n_fmus; i++) {
-        int s;
-        for (s = 0; s < run->fmus[i].n_sets; s++) {
-            if (run->fmus[i].sets[s].n_values > run->instances) {
-                fprintf(stderr, "fmu_host: --set %s has more values than instances\n", run->fmus[i].sets[s].name);
+    if (host_parse_options(&run->opt, argc, argv, fmu_option, run) || host_finish_settings(&run->opt, run->n_fmus))
+        return 1;
+    for (i = 0; i < run->n_fmus; i++)
+        for (s = 0; s < run->fmus[i].n_sets; s++)
+            if (host_check_set_values(run->fmus[i].sets[s].name, run->fmus[i].sets[s].n_values, run->opt.instances))
                 return 1;
-            }
-        }
-    }
     return 0;
 }
 
@@ -512,33 +354,29 @@ static int parse(Run *run, int argc, char **argv)
 
 static int load(Run *run, Fmu *fmu)
 {
-    fmu->so_path = malloc(strlen(fmu->dir) + strlen(fmu->id) + sizeof("/binaries/linux64/.so"));
+    const int states = run->opt.state_at >= 0;
+    int rc = host_open_library(fmu->dir, "linux64", fmu->id, run->opt.lazy, &fmu->so_path, &fmu->lib);
+    if (rc) return rc;
     fmu->uri = file_uri(fmu->dir);
-    if (fmu->so_path == NULL || fmu->uri == NULL) { fprintf(stderr, "fmu_host: out of memory\n"); return 1; }
-    sprintf(fmu->so_path, "%s/binaries/linux64/%s.so", fmu->dir, fmu->id);
-    fmu->lib = dlopen(fmu->so_path, (run->lazy ? RTLD_LAZY : RTLD_NOW) | RTLD_LOCAL);
-    if (fmu->lib == NULL) {
-        fprintf(stderr, "fmu_host: cannot load %s: %s\n", fmu->so_path, dlerror());
-        return 3;
-    }
-    fmu->instantiate = (fmi2InstantiateTYPE)resolve(fmu->lib, "fmi2Instantiate", 1);
-    fmu->setup_experiment = (fmi2SetupExperimentTYPE)resolve(fmu->lib, "fmi2SetupExperiment", 1);
-    fmu->enter_init = (fmi2ComponentOnlyTYPE)resolve(fmu->lib, "fmi2EnterInitializationMode", 1);
-    fmu->exit_init = (fmi2ComponentOnlyTYPE)resolve(fmu->lib, "fmi2ExitInitializationMode", 1);
-    fmu->do_step = (fmi2DoStepTYPE)resolve(fmu->lib, "fmi2DoStep", 1);
-    fmu->get_real = (fmi2GetRealTYPE)resolve(fmu->lib, "fmi2GetReal", 1);
-    fmu->set_real = (fmi2SetRealTYPE)resolve(fmu->lib, "fmi2SetReal", 1);
-    fmu->terminate = (fmi2ComponentOnlyTYPE)resolve(fmu->lib, "fmi2Terminate", 1);
-    fmu->free_instance = (fmi2FreeInstanceTYPE)resolve(fmu->lib, "fmi2FreeInstance", 1);
-    fmu->get_state = (fmi2GetFMUstateTYPE)resolve(fmu->lib, "fmi2GetFMUstate", run->state_at >= 0);
-    fmu->set_state = (fmi2SetFMUstateTYPE)resolve(fmu->lib, "fmi2SetFMUstate", run->state_at >= 0);
-    fmu->free_state = (fmi2FreeFMUstateTYPE)resolve(fmu->lib, "fmi2FreeFMUstate", run->state_at >= 0);
-    fmu->serialized_size = (fmi2SerializedFMUstateSizeTYPE)resolve(fmu->lib, "fmi2SerializedFMUstateSize", 0);
-    fmu->serialize = (fmi2SerializeFMUstateTYPE)resolve(fmu->lib, "fmi2SerializeFMUstate", 0);
-    fmu->deserialize = (fmi2DeSerializeFMUstateTYPE)resolve(fmu->lib, "fmi2DeSerializeFMUstate", 0);
+    if (fmu->uri == NULL) { fprintf(stderr, "fmu_host: out of memory\n"); return 1; }
+    fmu->instantiate = (fmi2InstantiateTYPE)host_resolve(fmu->lib, "fmi2Instantiate", 1);
+    fmu->setup_experiment = (fmi2SetupExperimentTYPE)host_resolve(fmu->lib, "fmi2SetupExperiment", 1);
+    fmu->enter_init = (fmi2ComponentOnlyTYPE)host_resolve(fmu->lib, "fmi2EnterInitializationMode", 1);
+    fmu->exit_init = (fmi2ComponentOnlyTYPE)host_resolve(fmu->lib, "fmi2ExitInitializationMode", 1);
+    fmu->do_step = (fmi2DoStepTYPE)host_resolve(fmu->lib, "fmi2DoStep", 1);
+    fmu->get_real = (fmi2GetRealTYPE)host_resolve(fmu->lib, "fmi2GetReal", 1);
+    fmu->set_real = (fmi2SetRealTYPE)host_resolve(fmu->lib, "fmi2SetReal", 1);
+    fmu->terminate = (fmi2ComponentOnlyTYPE)host_resolve(fmu->lib, "fmi2Terminate", 1);
+    fmu->free_instance = (fmi2FreeInstanceTYPE)host_resolve(fmu->lib, "fmi2FreeInstance", 1);
+    fmu->get_state = (fmi2GetFMUstateTYPE)host_resolve(fmu->lib, "fmi2GetFMUstate", states);
+    fmu->set_state = (fmi2SetFMUstateTYPE)host_resolve(fmu->lib, "fmi2SetFMUstate", states);
+    fmu->free_state = (fmi2FreeFMUstateTYPE)host_resolve(fmu->lib, "fmi2FreeFMUstate", states);
+    fmu->serialized_size = (fmi2SerializedFMUstateSizeTYPE)host_resolve(fmu->lib, "fmi2SerializedFMUstateSize", 0);
+    fmu->serialize = (fmi2SerializeFMUstateTYPE)host_resolve(fmu->lib, "fmi2SerializeFMUstate", 0);
+    fmu->deserialize = (fmi2DeSerializeFMUstateTYPE)host_resolve(fmu->lib, "fmi2DeSerializeFMUstate", 0);
     if (!fmu->instantiate || !fmu->setup_experiment || !fmu->enter_init || !fmu->exit_init || !fmu->do_step ||
         !fmu->get_real || !fmu->set_real || !fmu->terminate || !fmu->free_instance ||
-        (run->state_at >= 0 && (!fmu->get_state || !fmu->set_state || !fmu->free_state)))
+        (states && (!fmu->get_state || !fmu->set_state || !fmu->free_state)))
         return 3;
     return 0;
 }
@@ -546,17 +384,15 @@ static int load(Run *run, Fmu *fmu)
 static int instantiate_all(Run *run, Fmu *fmu, const fmi2CallbackFunctions *callbacks)
 {
     int i, s;
-    for (i = 0; i < run->instances; i++) {
-        char *name = malloc(strlen(fmu->id) + 16);
+    for (i = 0; i < run->opt.instances; i++) {
+        char *name = run->legacy ? host_dup_string("fmu_host", 8) : host_instance_name(fmu->id, i);
         if (name == NULL) return 1;
-        if (run->legacy) strcpy(name, "fmu_host");
-        else sprintf(name, "%s_%d", fmu->id, i + 1);
         fmu->names[i] = name;
         fmu->c[i] = fmu->instantiate(name, fmi2CoSimulation, fmu->guid, fmu->uri, callbacks, fmi2False,
-                                     run->logging_on ? fmi2True : fmi2False);
+                                     run->opt.logging_on ? fmi2True : fmi2False);
         if (fmu->c[i] == NULL) { fprintf(stderr, "fmu_host: %s: fmi2Instantiate returned NULL\n", name); return 2; }
     }
-    for (i = 0; i < run->instances; i++) {
+    for (i = 0; i < run->opt.instances; i++) {
         const char *name = fmu->names[i];
         broken_flag = &fmu->broken[i];
         if (check(name, "fmi2SetupExperiment", fmu->setup_experiment(fmu->c[i], fmi2False, 0.0, 0.0, fmi2False, 0.0)))
@@ -581,10 +417,11 @@ static int advance(const Run *run, Fmu *fmu, int i, long first, long last, doubl
     fmi2ValueReference vrs[MAX_VARS];
     long k;
     int g;
+    const double h = run->opt.h;
     broken_flag = &fmu->broken[i];
     for (g = 0; g < fmu->n_gets; g++) vrs[g] = fmu->gets[g].vr;
     for (k = first; k < last; k++) {
-        if (check(fmu->names[i], "fmi2DoStep", fmu->do_step(fmu->c[i], (double)k * run->h, run->h, fmi2True))) return 2;
+        if (check(fmu->names[i], "fmi2DoStep", fmu->do_step(fmu->c[i], (double)k * h, h, fmi2True))) return 2;
         if (record != NULL && fmu->n_gets > 0 &&
             check(fmu->names[i], "fmi2GetReal", fmu->get_real(fmu->c[i], vrs, (size_t)fmu->n_gets,
                                                               record + (k - first) * fmu->n_gets)))
@@ -593,31 +430,20 @@ static int advance(const Run *run, Fmu *fmu, int i, long first, long last, doubl
     return 0;
 }
 
-/* Compare two records bit by bit; print the first difference. */
-static int same_record(const Fmu *fmu, const char *instance, const char *what, const double *a, const double *b,
-                       long steps, long first)
+/* The name of --get value j (a HostValueName; ctx: the Fmu). */
+static const char *value_name(const void *ctx, size_t j, size_t *element)
 {
-    long k;
-    int g;
-    for (k = 0; k < steps; k++) {
-        for (g = 0; g < fmu->n_gets; g++) {
-            const double x = a[k * fmu->n_gets + g], y = b[k * fmu->n_gets + g];
-            if (memcmp(&x, &y, sizeof x) != 0) {
-                printf("%s: %s: DIFFERENT after step %ld: %s = %.17g, first run %.17g\n", instance, what,
-                       first + k + 1, fmu->gets[g].name ? fmu->gets[g].name : "?", y, x);
-                return 0;
-            }
-        }
-    }
-    return 1;
+    const Fmu *fmu = ctx;
+    *element = 0;
+    return fmu->gets[j].name ? fmu->gets[j].name : "?";
 }
 
-/* At step run->state_at: save, run ahead, restore, re-run (and the same from the
+/* At step state_at: save, run ahead, restore, re-run (and the same from the
  * deserialized state); the instance ends at state_at + rerun. */
 static int state_check(const Run *run, Fmu *fmu, int i)
 {
-    const long first = run->state_at, last = run->state_at + run->rerun;
-    const size_t n = (size_t)run->rerun * (size_t)(fmu->n_gets ? fmu->n_gets : 1);
+    const long first = run->opt.state_at, last = run->opt.state_at + run->opt.rerun, steps = run->opt.rerun;
+    const size_t n = (size_t)steps * (size_t)(fmu->n_gets ? fmu->n_gets : 1), n_gets = (size_t)fmu->n_gets;
     const char *name = fmu->names[i];
     fmi2FMUstate saved = NULL, restored = NULL;
     fmi2Byte *bytes = NULL;
@@ -641,14 +467,12 @@ static int state_check(const Run *run, Fmu *fmu, int i)
     if ((rc = advance(run, fmu, i, first, last, a)) != 0) goto done;
     if (check(name, "fmi2SetFMUstate", fmu->set_state(fmu->c[i], saved))) { rc = 2; goto done; }
     if ((rc = advance(run, fmu, i, first, last, b)) != 0) goto done;
-    if (!same_record(fmu, name, "fmi2SetFMUstate", a, b, run->rerun, first)) rc = 4;
-    else printf("%s: fmi2SetFMUstate: %ld steps x %d values re-run bit-identical\n", name, run->rerun, fmu->n_gets);
+    rc = host_compare_rerun(name, "fmi2SetFMUstate", -1, a, b, steps, first, n_gets, value_name, fmu);
     if (serializable) {
         if (check(name, "fmi2SetFMUstate (deserialized)", fmu->set_state(fmu->c[i], restored))) { rc = 2; goto done; }
         if ((rerun = advance(run, fmu, i, first, last, c)) != 0) { rc = rerun; goto done; }
-        if (!same_record(fmu, name, "fmi2DeSerializeFMUstate", a, c, run->rerun, first)) rc = 4;
-        else printf("%s: fmi2DeSerializeFMUstate (%zu bytes): %ld steps x %d values re-run bit-identical\n", name,
-                    size, run->rerun, fmu->n_gets);
+        if (host_compare_rerun(name, "fmi2DeSerializeFMUstate", (long)size, a, c, steps, first, n_gets, value_name, fmu))
+            rc = 4;
     } else {
         printf("%s: fmi2SerializeFMUstate not exported: serialization not checked\n", name);
     }
@@ -662,47 +486,37 @@ done:
     return rc;
 }
 
-static int report(const Run *run, Fmu *fmu)
+/* The --get values of every instance after the last step (a HostReport; host: the Run). */
+static int report(void *host, int f)
 {
+    Run *run = host;
+    Fmu *fmu = &run->fmus[f];
     fmi2ValueReference vrs[MAX_VARS];
     double values[MAX_VARS];
     int i, g;
     for (g = 0; g < fmu->n_gets; g++) vrs[g] = fmu->gets[g].vr;
-    for (i = 0; i < run->instances; i++) {
+    for (i = 0; i < run->opt.instances; i++) {
         if (fmu->n_gets == 0) continue;
         broken_flag = &fmu->broken[i];
         if (check(fmu->names[i], "fmi2GetReal", fmu->get_real(fmu->c[i], vrs, (size_t)fmu->n_gets, values))) return 2;
-        for (g = 0; g < fmu->n_gets; g++) {
-            if (run->legacy) printf("value_reference_%u = %.17g\n", (unsigned)vrs[g], values[g]);
-            else printf("%s.%s = %.17g\n", fmu->names[i], fmu->gets[g].name, values[g]);
-        }
+        if (!run->legacy) { host_print_values(fmu->names[i], values, (size_t)fmu->n_gets, value_name, fmu); continue; }
+        for (g = 0; g < fmu->n_gets; g++) printf("value_reference_%u = %.17g\n", (unsigned)vrs[g], values[g]);
     }
     fflush(stdout);
     return 0;
 }
 
-static int simulate(Run *run)
+/* A HostStep and a HostStateCheck (host: the Run). */
+static int step_instance(void *host, int f, int i, long k)
 {
-    long k = 0;
-    int f, i, rc;
-    while (k < run->n_steps) {
-        long next = k + 1;
-        if (k == run->state_at) {
-            for (f = 0; f < run->n_fmus; f++)
-                for (i = 0; i < run->instances; i++)
-                    if ((rc = state_check(run, &run->fmus[f], i)) != 0) return rc;
-            k = run->state_at + run->rerun;
-            continue;
-        }
-        for (f = 0; f < run->n_fmus; f++)
-            for (i = 0; i < run->instances; i++)
-                if ((rc = advance(run, &run->fmus[f], i, k, next, NULL)) != 0) return rc;
-        k = next;
-    }
-    if (!run->legacy) printf("time = %.17g\n", (double)run->n_steps * run->h);
-    for (f = 0; f < run->n_fmus; f++)
-        if ((rc = report(run, &run->fmus[f])) != 0) return rc;
-    return 0;
+    Run *run = host;
+    return advance(run, &run->fmus[f], i, k, k + 1, NULL);
+}
+
+static int check_instance(void *host, int f, int i)
+{
+    Run *run = host;
+    return state_check(run, &run->fmus[f], i);
 }
 
 /* Terminate what was initialized, free every instance, dlclose every library. */
@@ -721,7 +535,7 @@ static int release(Run *run)
             }
             free(fmu->names[i]);
         }
-        if (fmu->lib != NULL && dlclose(fmu->lib) != 0) fprintf(stderr, "fmu_host: dlclose: %s\n", dlerror());
+        host_close_library(fmu->lib);
         for (g = 0; g < fmu->n_gets; g++) free(fmu->gets[g].name);
         for (g = 0; g < fmu->n_sets; g++) free(fmu->sets[g].name);
         free(fmu->dir);
@@ -740,6 +554,7 @@ int main(int argc, char **argv)
     fmi2CallbackFunctions callbacks;
     int f, rc = 0, rc_release;
 
+    host_name = "fmu_host";
     if (argc < 2) {
         fprintf(stderr, "usage: %s [options] --fmu DIR [--set NAME=V[,V2]] [--get NAME[,NAME]] [--fmu DIR ...]\n"
                         "   or: %s <unzipped FMU dir> <modelIdentifier> <guid> <n_steps> <step_size> [value_reference]\n"
@@ -756,7 +571,8 @@ int main(int argc, char **argv)
 
     for (f = 0; f < run.n_fmus && rc == 0; f++) rc = load(&run, &run.fmus[f]);
     for (f = 0; f < run.n_fmus && rc == 0; f++) rc = instantiate_all(&run, &run.fmus[f], &callbacks);
-    if (rc == 0) rc = simulate(&run);
+    if (rc == 0)
+        rc = host_simulate(&run.opt, run.n_fmus, step_instance, check_instance, report, !run.legacy, &run);
     rc_release = release(&run);
     return rc ? rc : rc_release;
 }
