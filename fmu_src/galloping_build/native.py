@@ -25,8 +25,9 @@ linked by the C compiler (``$CC``, else cc, gcc or clang) into
 ``binaries/linux64/<identifier>.so`` (FMI 3.0: ``binaries/x86_64-linux/``) that needs only
 the C library and libm and exports only its version's ``fmi2*`` or ``fmi3*``. The FMI
 headers are fmpy's (``fmpy/c-code``). An FMI 3.0 FMU's XML is written by
-:mod:`galloping_build.fmi3` from the same table (with the arrays and the terminals). A C compiler is needed at build time only; without
-one, :class:`NativeBuildError` says so and nothing else of the build is affected.
+:mod:`galloping_build.fmi3` from the same table (with the arrays and the terminals). A C
+compiler is needed at build time only; without one, :class:`NativeBuildError` says so and
+nothing else of the build is affected.
 """
 from __future__ import annotations
 

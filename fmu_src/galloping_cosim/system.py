@@ -65,7 +65,6 @@ from galloping_fmi.coupling import (AXES, EXTRAPOLATED_SUPPORTS, FORCES, PREDICT
 COUPLING = {"algorithm": "gauss-seidel", "extrapolation": "linear", "refresh_feedthrough": True}
 
 
-
 @dataclass
 class SystemDescription:
     """A coupled system: components, their parameter values, their connections.
@@ -107,12 +106,9 @@ class SystemDescription:
         return modes_of(model, self.line_modes)
 
     def fmu_file_name(self, model: str) -> str:
-        from galloping_build.registry import fmu_file_name
-
+        """The FMU file of a model in this system (its mode variant and FMI version)."""
         from galloping_build.registry import entry
 
-        if self.fmi_version == 2:
-            return fmu_file_name(model, self.modes_of(model))
         return entry(model).file_name(self.modes_of(model), self.fmi_version)
 
     def models(self) -> list[str]:
