@@ -167,18 +167,35 @@ def test_driven_inputs_give_the_fmi2_twins_numbers(fmi3_fmus, fmi2_fmus, name, i
     _same_numbers(r2, r3)
 
 
+_LABELS = ["OK", "WARNING", "DISCARD", "ERROR", "FATAL"]
+
+
 class _Messages(list):
-    """The FMU's log messages, ``(status, text)``."""
+    """The FMU's log messages, ``(status, text)``: FMI 3.0 through this logger; FMI 2.0
+    through fmpy's own (printed, read back from ``capsys``). Not fmu_callbacks'
+    logging_callbacks here: fmpy's variadic-logger proxy keeps one global Python logger,
+    and a freed one breaks every later FMI 2.0 FMU's logging in this process."""
+
+    def __init__(self, capsys=None):
+        super().__init__()
+        self.capsys = capsys
 
     def fmi3(self, env, status, category, message):
         self.append((int(status), message.decode()))
 
+    def last(self):
+        """The latest message (FMI 2.0: the printed lines read so far)."""
+        if self.capsys is not None:
+            for line in self.capsys.readouterr().out.splitlines():
+                label, _, text = line.partition("] ")
+                if label.lstrip("[") in _LABELS:
+                    self.append((_LABELS.index(label.lstrip("[")), text))
+        return self[-1]
+
 
 def _open(path, fmi_version, messages, name="twin"):
-    """An instantiated FMU2Slave or FMU3Slave logging into ``messages``; its value
-    references by name."""
-    from fmu_callbacks import logging_callbacks
-
+    """An instantiated FMU2Slave (fmpy's callbacks: its messages reach ``messages.last()``
+    through capsys) or FMU3Slave (logging into ``messages``); its value references by name."""
     md = read_model_description(str(path))
     folder = extract(str(path))
     cls = FMU3Slave if fmi_version == 3 else FMU2Slave
@@ -187,8 +204,8 @@ def _open(path, fmi_version, messages, name="twin"):
     if fmi_version == 3:
         fmu.instantiate(logMessage=messages.fmi3)
     else:
-        fmu._callbacks = logging_callbacks(messages)
-        fmu.instantiate(callbacks=fmu._callbacks)
+        assert messages.capsys is not None, "an FMI 2.0 FMU's messages need capsys"
+        fmu.instantiate()
     return fmu, {v.name: v.valueReference for v in md.modelVariables}
 
 
@@ -211,7 +228,8 @@ def _outputs(fmu, fmi_version, vrs):
 
 
 @pytest.mark.parametrize("name", NAMES)
-def test_state_rollback_and_serialisation_repeat_the_twins_numbers_and_bytes(fmi3_fmus, fmi2_fmus, name):
+def test_state_rollback_and_serialisation_repeat_the_twins_numbers_and_bytes(fmi3_fmus, fmi2_fmus, capsys,
+                                                                            name):
     table = variable_table(name)
     out = [i for i, v in enumerate(table) if v.causality == "output"]
     values = {"U": 7.0, "q_v1_start": 0.2} if name == "GallopingLine" else (
@@ -219,7 +237,7 @@ def test_state_rollback_and_serialisation_repeat_the_twins_numbers_and_bytes(fmi
         {"turbulence_intensity": 0.2, "gust_start": 2.0, "gust_amplitude": 3.0})
     runs, blobs = {}, {}
     for version, path in ((2, fmi2_fmus[name]), (3, fmi3_fmus[name])):
-        messages = _Messages()
+        messages = _Messages(capsys if version == 2 else None)
         fmu, vrs = _open(path, version, messages)
         _initialise(fmu, version, values, vrs)
         t, h = 0.0, 0.02
@@ -287,10 +305,11 @@ def _fmi2_to_3(text):
 @pytest.mark.parametrize("name, parameter, value", [
     ("GallopingLine", "H", -1.0), ("GallopingLine", "n_quad", 1), ("Tower", "f_y", 0.0),
     ("WindGust", "gust_duration", 0.0)])
-def test_a_bad_parameter_is_fmi3Error_with_the_twins_words(fmi3_fmus, fmi2_fmus, name, parameter, value):
+def test_a_bad_parameter_is_fmi3Error_with_the_twins_words(fmi3_fmus, fmi2_fmus, capsys, name,
+                                                           parameter, value):
     words = {}
     for version, path in ((2, fmi2_fmus[name]), (3, fmi3_fmus[name])):
-        messages = _Messages()
+        messages = _Messages(capsys if version == 2 else None)
         fmu, vrs = _open(path, version, messages)
         integer = variable_table(name)[vrs[parameter]].kind == "Integer"
         if version == 3:
@@ -303,7 +322,7 @@ def test_a_bad_parameter_is_fmi3Error_with_the_twins_words(fmi3_fmus, fmi2_fmus,
         with pytest.raises(FMICallException) as err:
             fmu.exitInitializationMode()
         assert err.value.status == FMI_ERROR
-        words[version] = messages[-1]
+        words[version] = messages.last()
         assert parameter in words[version][1]
         fmu.reset()    # starts over with the defaults
         if version == 3:
@@ -317,10 +336,11 @@ def test_a_bad_parameter_is_fmi3Error_with_the_twins_words(fmi3_fmus, fmi2_fmus,
     assert words[3] == (FMI_ERROR, _fmi2_to_3(words[2][1]))
 
 
-def test_a_refused_step_is_fmi3Discard_and_the_state_stays_at_the_last_good_point(fmi3_fmus, fmi2_fmus):
+def test_a_refused_step_is_fmi3Discard_and_the_state_stays_at_the_last_good_point(fmi3_fmus, fmi2_fmus,
+                                                                                 capsys):
     runs = {}
     for version in (2, 3):
-        messages = _Messages()
+        messages = _Messages(capsys if version == 2 else None)
         fmu, vrs = _open((fmi3_fmus if version == 3 else fmi2_fmus)["GallopingLine"], version, messages)
         _initialise(fmu, version, {"U": 6.0, "q_v1_start": 0.1}, vrs)
         set_ = fmu.setFloat64 if version == 3 else fmu.setReal
@@ -339,7 +359,7 @@ def test_a_refused_step_is_fmi3Discard_and_the_state_stays_at_the_last_good_poin
             with pytest.raises(FMICallException) as err:
                 fmu.doStep(t, h)
             assert err.value.status == FMI_DISCARD
-        runs[version] = [messages[-1]]
+        runs[version] = [messages.last()]
         set_([vrs["U"]], [6.0])   # the state is the last good point's: go on from it
         for _ in range(20):
             fmu.doStep(t, h)

@@ -94,30 +94,11 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
 }
 
 fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Integer value[]) {
-    double *buffer;
-    CoreStatus status;
-    size_t i;
-    if (nvr > 0 && value == NULL) return S(fail(INST(c), "fmi2GetInteger", "NULL array"));
-    buffer = (double *)calloc(nvr ? nvr : 1, sizeof(double));
-    if (buffer == NULL) return S(fail(INST(c), "fmi2GetInteger", "out of memory"));
-    status = core_get_doubles(INST(c), "fmi2GetInteger", CORE_INT32, vr, nvr, buffer, nvr);
-    if (status == CORE_OK)
-        for (i = 0; i < nvr; i++) value[i] = (fmi2Integer)buffer[i];
-    free(buffer);
-    return S(status);
+    return S(core_get_int32s(INST(c), "fmi2GetInteger", vr, nvr, value, nvr));
 }
 
 fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer value[]) {
-    double *buffer;
-    CoreStatus status;
-    size_t i;
-    if (nvr > 0 && value == NULL) return S(fail(INST(c), "fmi2SetInteger", "NULL array"));
-    buffer = (double *)calloc(nvr ? nvr : 1, sizeof(double));
-    if (buffer == NULL) return S(fail(INST(c), "fmi2SetInteger", "out of memory"));
-    for (i = 0; i < nvr; i++) buffer[i] = (double)value[i];
-    status = core_set_doubles(INST(c), "fmi2SetInteger", CORE_INT32, vr, nvr, buffer, nvr);
-    free(buffer);
-    return S(status);
+    return S(core_set_int32s(INST(c), "fmi2SetInteger", vr, nvr, value, nvr));
 }
 
 fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[]) {

@@ -140,31 +140,12 @@ fmi3Status fmi3SetFloat64(fmi3Instance c, const fmi3ValueReference vr[], size_t 
 
 fmi3Status fmi3GetInt32(fmi3Instance c, const fmi3ValueReference vr[], size_t nvr,
                         fmi3Int32 values[], size_t nValues) {
-    double *buffer;
-    CoreStatus status;
-    size_t i;
-    if (nValues > 0 && values == NULL) return S(fail(INST(c), "fmi3GetInt32", "NULL array"));
-    buffer = (double *)calloc(nValues ? nValues : 1, sizeof(double));
-    if (buffer == NULL) return S(fail(INST(c), "fmi3GetInt32", "out of memory"));
-    status = core_get_doubles(INST(c), "fmi3GetInt32", CORE_INT32, vr, nvr, buffer, nValues);
-    if (status == CORE_OK)
-        for (i = 0; i < nValues; i++) values[i] = (fmi3Int32)buffer[i];
-    free(buffer);
-    return S(status);
+    return S(core_get_int32s(INST(c), "fmi3GetInt32", vr, nvr, values, nValues));
 }
 
 fmi3Status fmi3SetInt32(fmi3Instance c, const fmi3ValueReference vr[], size_t nvr,
                         const fmi3Int32 values[], size_t nValues) {
-    double *buffer;
-    CoreStatus status;
-    size_t i;
-    if (nValues > 0 && values == NULL) return S(fail(INST(c), "fmi3SetInt32", "NULL array"));
-    buffer = (double *)calloc(nValues ? nValues : 1, sizeof(double));
-    if (buffer == NULL) return S(fail(INST(c), "fmi3SetInt32", "out of memory"));
-    for (i = 0; i < nValues; i++) buffer[i] = (double)values[i];
-    status = core_set_doubles(INST(c), "fmi3SetInt32", CORE_INT32, vr, nvr, buffer, nValues);
-    free(buffer);
-    return S(status);
+    return S(core_set_int32s(INST(c), "fmi3SetInt32", vr, nvr, values, nValues));
 }
 
 fmi3Status fmi3GetString(fmi3Instance c, const fmi3ValueReference vr[], size_t nvr,

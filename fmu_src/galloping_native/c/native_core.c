@@ -288,8 +288,6 @@ static int count_values(const Instance *inst, const char *function, NativeKind k
     return 1;
 }
 
-void refresh_outputs(Instance *inst);
-
 CoreStatus core_get_doubles(Instance *inst, const char *function, CoreKind kind,
                             const unsigned *vr, size_t nvr, double *value, size_t nvalues) {
     size_t i, j, k = 0;
@@ -305,6 +303,36 @@ CoreStatus core_get_doubles(Instance *inst, const char *function, CoreKind kind,
             value[k++] = vr[i] == VR_TIME ? inst->time : inst->values[vr[i]];
     }
     return CORE_OK;
+}
+
+/* Int32 (FMI 2.0 Integer) values: held as doubles like every value, converted here once */
+CoreStatus core_get_int32s(Instance *inst, const char *function, const unsigned *vr, size_t nvr,
+                           int32_t *value, size_t nvalues) {
+    double *buffer;
+    CoreStatus status;
+    size_t i;
+    if (nvalues > 0 && value == NULL) return fail(inst, function, "NULL array");
+    buffer = (double *)calloc(nvalues ? nvalues : 1, sizeof(double));
+    if (buffer == NULL) return fail(inst, function, "out of memory");
+    status = core_get_doubles(inst, function, CORE_INT32, vr, nvr, buffer, nvalues);
+    if (status == CORE_OK)
+        for (i = 0; i < nvalues; i++) value[i] = (int32_t)buffer[i];
+    free(buffer);
+    return status;
+}
+
+CoreStatus core_set_int32s(Instance *inst, const char *function, const unsigned *vr, size_t nvr,
+                           const int32_t *value, size_t nvalues) {
+    double *buffer;
+    CoreStatus status;
+    size_t i;
+    if (nvalues > 0 && value == NULL) return fail(inst, function, "NULL array");
+    buffer = (double *)calloc(nvalues ? nvalues : 1, sizeof(double));
+    if (buffer == NULL) return fail(inst, function, "out of memory");
+    for (i = 0; i < nvalues; i++) buffer[i] = (double)value[i];
+    status = core_set_doubles(inst, function, CORE_INT32, vr, nvr, buffer, nvalues);
+    free(buffer);
+    return status;
 }
 
 /* 1 when a kind has a variable in the table */

@@ -91,6 +91,10 @@ CoreStatus core_get_doubles(Instance *inst, const char *function, CoreKind kind,
                             const unsigned *vr, size_t nvr, double *value, size_t nvalues);
 CoreStatus core_set_doubles(Instance *inst, const char *function, CoreKind kind,
                             const unsigned *vr, size_t nvr, const double *value, size_t nvalues);
+CoreStatus core_get_int32s(Instance *inst, const char *function, const unsigned *vr, size_t nvr,
+                           int32_t *value, size_t nvalues);
+CoreStatus core_set_int32s(Instance *inst, const char *function, const unsigned *vr, size_t nvr,
+                           const int32_t *value, size_t nvalues);
 CoreStatus core_get_strings(Instance *inst, const char *function, const unsigned *vr,
                             size_t nvr, const char **value);
 CoreStatus core_set_strings(Instance *inst, const char *function, const unsigned *vr,
