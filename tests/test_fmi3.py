@@ -114,6 +114,10 @@ def test_time_arrays_and_display_units_are_what_fmi3_adds(fmi3_fmus, name):
         ("q_v", len(table) + 1, 2), ("q_w", len(table) + 2, 2), ("q_theta", len(table) + 3, 2)]
     assert {a.unit for a in arrays[:2]} == {"m"} and arrays[2].unit == "rad"
     assert all(a.causality == "output" for a in arrays)
+    with zipfile.ZipFile(fmi3_fmus[name]) as z:   # the documentation page lists them too
+        page = z.read("documentation/index.html").decode()
+    assert "FMI 3.0 co-simulation" in page and "FMI 2.0 co-simulation" not in page
+    assert all(f"<code>{a.name}[2]</code>" in page for a in arrays)
 
 
 # -- running ---------------------------------------------------------------------------------

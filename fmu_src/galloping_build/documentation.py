@@ -123,16 +123,22 @@ def _rules_html(rules) -> str:
 def documentation_html(spec, variables: list[Variable], version: str, config: dict,
                        title: str | None = None, status_note: str = STATUS_NOTE,
                        host_note: str | None = None, built_with: str = "built with pythonfmu",
-                       fmi_version: int = 2) -> str:
+                       fmi_version: int = 2, arrays=()) -> str:
     """documentation/index.html of one FMU (spec: its ``core.FmuSpec``); the native build
-    (:mod:`galloping_build.native`) gives its own title, status and host notes and its
-    version of the standard (``fmi_version`` 2 or 3)."""
+    (:mod:`galloping_build.native`) gives its own title, status and host notes, its
+    version of the standard (``fmi_version`` 2 or 3) and, for FMI 3.0, its arrays
+    (``FmuSpec.array_table``), listed after the scalars."""
     esc = html.escape
     title = title or spec.name
     host_note = C_HOST_NOTE.format(name=spec.name) if host_note is None else host_note
     rows = "\n".join(
         f"<tr><td><code>{esc(v.name)}</code></td><td>{v.causality}</td><td>{esc(v.unit or '-')}</td>"
         f"<td>{esc(_fmt(v))}</td><td>{esc(v.description)}</td></tr>" for v in variables)
+    by_name = {v.name: v for v in variables}
+    for a in arrays:
+        first = by_name[a.elements[0]]
+        rows += (f"\n<tr><td><code>{esc(a.name)}[{len(a.elements)}]</code></td><td>{first.causality}</td>"
+                 f"<td>{esc(first.unit or '-')}</td><td>-</td><td>{esc(a.description)}</td></tr>")
     variant = "".join(f", {k} = {v}" for k, v in sorted(config.items()))
     sections = "\n".join(f"<h2>{esc(title)}</h2><pre>{esc(text)}</pre>"
                          for title, text in spec.documentation)

@@ -375,7 +375,8 @@ def build_native_fmu(name: str = "GallopingLine", out_dir: Path | str | None = N
             host = documentation.NATIVE_HOST_NOTE.format(name=identifier)
         doc = documentation.documentation_html(
             spec, variables, galloping.__version__, config, title=identifier, status_note=status,
-            host_note=host, built_with=documentation.NATIVE_BUILT_WITH, fmi_version=fmi_version)
+            host_note=host, built_with=documentation.NATIVE_BUILT_WITH, fmi_version=fmi_version,
+            arrays=arrays if fmi_version == 3 else ())
         terminals = fmi3.terminals_and_icons(twin.twin_of) if fmi_version == 3 else None
         partial = target.with_name(target.name + ".part")
         with zipfile.ZipFile(partial, "w", compression=zipfile.ZIP_DEFLATED) as fmu:
