@@ -230,6 +230,13 @@ class LineParameters:
         return self
 
 
+def check_fields(obj, ranges) -> None:
+    """Check the fields of ``obj`` named by ``ranges`` ({field name: :class:`Range`}, in
+    order) against their ranges; ParameterError naming the first bad one."""
+    for name, allowed in ranges.items():
+        allowed.check(name, getattr(obj, name))
+
+
 def check_rules(rules, values, warning_class=UserWarning) -> None:
     """Check ``rules`` (galloping.rules.Rule) in order on ``values`` (name -> value): raise
     ParameterError with the first refusal's words, warn (``warning_class``) for the others."""

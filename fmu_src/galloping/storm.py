@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .parameters import ParameterError, Range
+from .parameters import ParameterError, Range, check_fields
 
 _SPEED = Range(0.0, 40.0, meaning="mean wind speed of the storm [m/s]")
 STORM_RANGES = {
@@ -41,8 +41,7 @@ class Storm:
     series_step: float = 0.05
 
     def check(self, duration: float) -> "Storm":
-        for name, rule in STORM_RANGES.items():
-            rule.check(name, getattr(self, name))
+        check_fields(self, STORM_RANGES)
         if self.rise + self.fall > duration:
             raise ParameterError("rise + fall", self.rise + self.fall,
                                  f"must be <= the run's stop time {duration:g} s")

@@ -139,7 +139,7 @@ from . import kernel_library as _library
 from . import wind_rules
 from .jit import load_constants, load_kernel
 from .kernel_library_companions import BoundWind
-from .parameters import ParameterError, Range, check_rules
+from .parameters import ParameterError, Range, check_fields, check_rules
 
 _kernel = load_constants()   # the kernel's constants, plain Python (numba is not imported)
 
@@ -223,8 +223,7 @@ class WindParameters:
     def validate(self) -> "WindParameters":
         """Check every field (and read series_file if given); raise ParameterError naming
         the first bad one. Returns self so that it can be chained."""
-        for name, allowed in WIND_RANGES.items():
-            allowed.check(name, getattr(self, name))
+        check_fields(self, WIND_RANGES)
         check_rules(wind_rules.PARAMETER_RULES, {"f_min": self.f_min, "f_max": self.f_max})
         if not isinstance(self.series_file, (str, os.PathLike)):
             raise ParameterError("series_file", self.series_file,

@@ -36,7 +36,7 @@ import math
 from dataclasses import dataclass
 from typing import Mapping
 
-from galloping.parameters import ParameterError, Range, require_finite
+from galloping.parameters import ParameterError, Range, check_fields, require_finite
 
 #: Allowed ranges of the distance parameters. Us: the lines of EN 50341-1 (above AC 1 kV)
 #: up to the 800 kV of IEC 60038; (F.1) rests on gaps up to about 3 m, which D_pp reaches
@@ -107,8 +107,7 @@ class FlashoverDistances:
     altitude: float = 0.0
 
     def __post_init__(self):
-        for name, rule in DISTANCE_RANGES.items():
-            rule.check(name, getattr(self, name))
+        check_fields(self, DISTANCE_RANGES)
 
     @property
     def D_el(self) -> float:

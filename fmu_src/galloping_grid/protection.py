@@ -29,7 +29,7 @@ from dataclasses import dataclass
 from enum import Enum
 from typing import Iterable, Mapping
 
-from galloping.parameters import ParameterError, Range, require_finite
+from galloping.parameters import ParameterError, Range, check_fields, require_finite
 
 from .flashover import Flashover, FlashoverDetector
 
@@ -59,8 +59,7 @@ class ProtectionSettings:
     reclaim_time: float = 30.0
 
     def __post_init__(self):
-        for name, rule in PROTECTION_RANGES.items():
-            rule.check(name, getattr(self, name))
+        check_fields(self, PROTECTION_RANGES)
 
 
 class BreakerState(Enum):
