@@ -38,3 +38,14 @@ def pandapower_loadings(line=itf.GALLOPING_CIRCUIT):
         pp.runpp(net, numba=False)
         out[label] = dict(zip(net.line.name, net.res_line.loading_percent))
     return out
+
+
+def run_to_end(config, timeout=120.0):
+    """Launch a federation (``galloping_grid.run.Launcher``) from ``config``, wait for its end
+    and print its summary; returns the launcher's result."""
+    from galloping_grid.run import Launcher
+
+    with Launcher(config, timeout=timeout) as launcher:
+        result = launcher.start().wait()
+    print(result.summary())
+    return result

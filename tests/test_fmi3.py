@@ -503,7 +503,7 @@ def fmi3_package(fmu_dir, tmp_path_factory):
 
 @pytest.mark.slow
 def test_the_fmi3_package_runs_in_ecos_with_the_fmi2_packages_numbers(fmi3_package):
-    from galloping_cosim.ssp import run_ssp_ecos, ssp_contents
+    from galloping_cosim.ssp import run_ssp_ecos
 
     fmi2_package, fmi3_package_path = fmi3_package
     assert fmi3_package_path.name == "LineWithTowersNative_fmi3.ssp"

@@ -138,10 +138,7 @@ def test_a_power_flow_that_does_not_converge_says_when_and_with_what_out():
 @pytest.fixture(scope="module")
 def run(tmp_path_factory):
     out = tmp_path_factory.mktemp("federation")
-    with Launcher(config(out), timeout=120.0) as launcher:
-        result = launcher.start().wait()
-    print(result.summary())
-    return result, out
+    return grid_helpers.run_to_end(config(out)), out
 
 
 @pytest.fixture(scope="module")

@@ -64,10 +64,7 @@ def columns(path):
 @pytest.fixture(scope="module")
 def run(tmp_path_factory):
     out = tmp_path_factory.mktemp("flashover")
-    with Launcher(config(out), timeout=120.0) as launcher:
-        result = launcher.start().wait()
-    print(result.summary())
-    return result, out
+    return grid_helpers.run_to_end(config(out)), out
 
 
 @pytest.fixture(scope="module")
