@@ -305,15 +305,23 @@ CoreStatus core_get_doubles(Instance *inst, const char *function, CoreKind kind,
     return CORE_OK;
 }
 
-/* Int32 (FMI 2.0 Integer) values: held as doubles like every value, converted here once */
+/* Int32 (FMI 2.0 Integer) values: held as doubles like every value, converted here once
+ * through a scratch buffer of nvalues doubles (NULL: logged) */
+static double *int32_scratch(const Instance *inst, const char *function, const void *value,
+                             size_t nvalues) {
+    double *buffer;
+    if (nvalues > 0 && value == NULL) return fail(inst, function, "NULL array"), NULL;
+    buffer = (double *)calloc(nvalues ? nvalues : 1, sizeof(double));
+    if (buffer == NULL) fail(inst, function, "out of memory");
+    return buffer;
+}
+
 CoreStatus core_get_int32s(Instance *inst, const char *function, const unsigned *vr, size_t nvr,
                            int32_t *value, size_t nvalues) {
-    double *buffer;
+    double *buffer = int32_scratch(inst, function, value, nvalues);
     CoreStatus status;
     size_t i;
-    if (nvalues > 0 && value == NULL) return fail(inst, function, "NULL array");
-    buffer = (double *)calloc(nvalues ? nvalues : 1, sizeof(double));
-    if (buffer == NULL) return fail(inst, function, "out of memory");
+    if (buffer == NULL) return CORE_ERROR;
     status = core_get_doubles(inst, function, CORE_INT32, vr, nvr, buffer, nvalues);
     if (status == CORE_OK)
         for (i = 0; i < nvalues; i++) value[i] = (int32_t)buffer[i];
@@ -323,12 +331,10 @@ CoreStatus core_get_int32s(Instance *inst, const char *function, const unsigned 
 
 CoreStatus core_set_int32s(Instance *inst, const char *function, const unsigned *vr, size_t nvr,
                            const int32_t *value, size_t nvalues) {
-    double *buffer;
+    double *buffer = int32_scratch(inst, function, value, nvalues);
     CoreStatus status;
     size_t i;
-    if (nvalues > 0 && value == NULL) return fail(inst, function, "NULL array");
-    buffer = (double *)calloc(nvalues ? nvalues : 1, sizeof(double));
-    if (buffer == NULL) return fail(inst, function, "out of memory");
+    if (buffer == NULL) return CORE_ERROR;
     for (i = 0; i < nvalues; i++) buffer[i] = (double)value[i];
     status = core_set_doubles(inst, function, CORE_INT32, vr, nvr, buffer, nvalues);
     free(buffer);
